@@ -1,0 +1,185 @@
+"""Parallel-jaw gripper models: GPD's hand geometry and the OnRobot RG6 linkage.
+
+The grasp frame (one definition, drawn in docs/conventions.md):
+
+- origin: the grasp centre, midway between the two fingertip pads at the commanded width;
+- x: approach, from the palm towards the object along the fingers;
+- y: closing direction (GPD's "binormal"); the fingers sit at y = +-width/2;
+- z: x cross y (GPD's hand "axis"), along the fingers' height.
+
+The palm (where the fingers start) lies ``finger_depth(width)`` behind the grasp centre along -x,
+and the tool flange ``tcp_depth(width)`` behind it. For the RG6 both depend on the opening width
+through its parallelogram linkage; for a GPD hand they are constant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mobigrasp.config import bounds
+from mobigrasp.errors import ConfigError, GraspError
+
+__all__ = ["GRIPPERS", "HandGeometry", "ParallelJawGripper", "get_gripper", "rg6", "gpd_hand"]
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """GPD's hand parameters [m] (names as in GPD's config files).
+
+    Attributes:
+        finger_width: finger thickness along the closing direction (y).
+        hand_outer_diameter: outer span of the open hand along y, both fingers included.
+        hand_depth: finger length along the approach direction (x).
+        hand_height: finger height along the hand axis (z).
+        init_bite: how far the object reaches into the closing region at the least.
+    """
+
+    finger_width: float = field(default=0.01, metadata=bounds(1e-4, 0.1))
+    hand_outer_diameter: float = field(default=0.12, metadata=bounds(1e-3, 0.5))
+    hand_depth: float = field(default=0.06, metadata=bounds(1e-3, 0.3))
+    hand_height: float = field(default=0.02, metadata=bounds(1e-3, 0.2))
+    init_bite: float = field(default=0.01, metadata=bounds(0.0, 0.1))
+
+
+@dataclass(frozen=True)
+class ParallelJawGripper:
+    """A two-finger gripper: stroke, force, finger and palm geometry, and its depth curve.
+
+    Attributes:
+        name: identifier used in the object library (``rg6``, ``gpd``).
+        min_width, max_width: stroke [m] (inner distance between the fingertip pads).
+        min_force, max_force: grip force range [N].
+        finger_thickness: pad thickness along y [m].
+        finger_height: pad height along z [m].
+        pad_length: fingertip pad length along x [m]; the grasp centre is its middle.
+        palm_size: (x, y, z) size of the hand body behind the palm plane [m].
+        flange_to_palm: tool flange to palm plane along x [m].
+        link_length: linkage finger length [m]; 0 for a rigid parallel hand.
+        width_offset: opening at theta = 0 [m] (RG6: w = width_offset + 2 L sin theta).
+        fixed_depth: finger depth ahead of the palm when ``link_length`` is 0 [m].
+    """
+
+    name: str
+    min_width: float
+    max_width: float
+    min_force: float
+    max_force: float
+    finger_thickness: float
+    finger_height: float
+    pad_length: float
+    palm_size: tuple[float, float, float]
+    flange_to_palm: float
+    link_length: float = 0.0
+    width_offset: float = 0.0
+    fixed_depth: float = 0.06
+
+    # --- the width curve --------------------------------------------------------------------
+    def check_width(self, width: ArrayLike) -> NDArray[np.float64]:
+        """Widths as an array [m], refused when outside the stroke."""
+        w = np.asarray(width, dtype=float)
+        if np.any(~np.isfinite(w)) or np.any(w < self.min_width - 1e-9) or np.any(
+            w > self.max_width + 1e-9
+        ):
+            bad = w[~((w >= self.min_width - 1e-9) & (w <= self.max_width + 1e-9))]
+            raise GraspError(
+                f"{self.name}: width {bad.ravel()[:3]} m is outside the stroke "
+                f"[{self.min_width}, {self.max_width}] m"
+            )
+        return np.clip(w, self.min_width, self.max_width)
+
+    def finger_angle(self, width: ArrayLike) -> NDArray[np.float64]:
+        """Linkage angle theta [rad] at an opening width [m] (0 for a rigid hand)."""
+        w = self.check_width(width)
+        if self.link_length == 0.0:
+            return np.zeros_like(w)
+        return np.arcsin(np.clip((w - self.width_offset) / (2.0 * self.link_length), -1.0, 1.0))
+
+    def finger_depth(self, width: ArrayLike) -> NDArray[np.float64]:
+        """Palm plane to the grasp centre (fingertip pad middle) along x [m], at ``width``."""
+        if self.link_length == 0.0:
+            return np.full_like(self.check_width(width), self.fixed_depth)
+        return self.link_length * np.cos(self.finger_angle(width))
+
+    def tcp_depth(self, width: ArrayLike) -> NDArray[np.float64]:
+        """Tool flange to the grasp centre along x [m], at ``width``: the width-dependent TCP."""
+        return self.flange_to_palm + self.finger_depth(width)
+
+    def T_grasp_flange(self, width: float) -> NDArray[np.float64]:
+        """Pose (4, 4) of the tool flange in the grasp frame at ``width``; flange z = approach.
+
+        The flange frame has z along the approach (x of the grasp frame) and x along the
+        closing direction (y of the grasp frame), so ``T_world_flange = T_world_grasp @ this``.
+        """
+        d = float(self.tcp_depth(width))
+        T = np.eye(4)
+        # flange axes in grasp coordinates: x_f = y_g, y_f = z_g, z_f = x_g
+        T[:3, :3] = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        T[:3, 3] = [-d, 0.0, 0.0]
+        return T
+
+    def hand_geometry(self, width: float) -> HandGeometry:
+        """The equivalent GPD hand at an opening ``width`` (for candidate search)."""
+        w = float(self.check_width(width))
+        return HandGeometry(
+            finger_width=self.finger_thickness,
+            hand_outer_diameter=w + 2.0 * self.finger_thickness,
+            hand_depth=float(self.finger_depth(w)) + self.pad_length / 2.0,
+            hand_height=self.finger_height,
+            init_bite=min(0.01, self.pad_length / 2.0),
+        )
+
+
+def rg6() -> ParallelJawGripper:
+    """The OnRobot RG6 from public figures.
+
+    Stroke 0-160 mm and force 25-120 N (OnRobot RG6 datasheet). Linkage: finger link about
+    80 mm, width about 8.4 mm + 160 mm sin(theta), fingertip depth about 80 mm cos(theta), so
+    about 54 mm of depth travel over the stroke. Pad and body sizes and the flange-to-pivot
+    distance (0.145 m) are estimates from the datasheet drawing.
+    """
+    return ParallelJawGripper(
+        name="rg6",
+        min_width=0.0,
+        max_width=0.160,
+        min_force=25.0,
+        max_force=120.0,
+        finger_thickness=0.012,
+        finger_height=0.030,
+        pad_length=0.020,
+        palm_size=(0.145, 0.090, 0.060),
+        flange_to_palm=0.145,
+        link_length=0.080,
+        width_offset=0.0084,
+    )
+
+
+def gpd_hand(hand: HandGeometry | None = None) -> ParallelJawGripper:
+    """A rigid parallel hand with GPD's geometry (the thesis' GPD configuration by default)."""
+    h = hand or HandGeometry()
+    return ParallelJawGripper(
+        name="gpd",
+        min_width=0.0,
+        max_width=h.hand_outer_diameter - 2.0 * h.finger_width,
+        min_force=10.0,
+        max_force=100.0,
+        finger_thickness=h.finger_width,
+        finger_height=h.hand_height,
+        pad_length=2.0 * h.init_bite,
+        palm_size=(0.05, h.hand_outer_diameter, h.hand_height),
+        flange_to_palm=0.05,
+        fixed_depth=h.hand_depth - h.init_bite,
+    )
+
+
+GRIPPERS = {"rg6": rg6, "gpd": gpd_hand}
+
+
+def get_gripper(name: str) -> ParallelJawGripper:
+    """A gripper model by name; the error lists the known names."""
+    try:
+        return GRIPPERS[name]()
+    except KeyError:
+        raise ConfigError(f"unknown gripper {name!r}; known: {', '.join(GRIPPERS)}") from None
