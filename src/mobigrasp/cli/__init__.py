@@ -1,0 +1,5 @@
+"""The ``mobigrasp`` command."""
+
+from mobigrasp.cli.main import main
+
+__all__ = ["main"]
