@@ -16,10 +16,14 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = ["ObjectModel", "PhysicalProperties", "Symmetry"]
 
 
-def _ro(a: ArrayLike, shape_tail: tuple[int, ...], name: str, dtype: Any = np.float64) -> NDArray[Any]:
+def _ro(
+    a: ArrayLike, shape_tail: tuple[int, ...], name: str, dtype: Any = np.float64
+) -> NDArray[Any]:
     arr = np.array(a, dtype=dtype, copy=True)
     if arr.ndim != len(shape_tail) + 1 or arr.shape[1:] != shape_tail:
-        raise ValueError(f"{name} must have shape (N, {', '.join(map(str, shape_tail))}), got {arr.shape}")
+        raise ValueError(
+            f"{name} must have shape (N, {', '.join(map(str, shape_tail))}), got {arr.shape}"
+        )
     arr.flags.writeable = False
     return arr
 
@@ -55,7 +59,9 @@ class Symmetry:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "kind": self.kind, "axis": list(self.axis), "center": list(self.center),
+            "kind": self.kind,
+            "axis": list(self.axis),
+            "center": list(self.center),
             "rotations": [[list(r) for r in R] for R in self.rotations],
         }
 
@@ -63,8 +69,10 @@ class Symmetry:
     def from_dict(cls, d: dict[str, Any]) -> Symmetry:
         rots = tuple(tuple(tuple(float(x) for x in r) for r in R) for R in d.get("rotations", []))
         return cls(
-            kind=d.get("kind", "none"), axis=tuple(d.get("axis", (0, 0, 1))),  # type: ignore[arg-type]
-            center=tuple(d.get("center", (0, 0, 0))), rotations=rots,  # type: ignore[arg-type]
+            kind=d.get("kind", "none"),
+            axis=tuple(d.get("axis", (0, 0, 1))),  # type: ignore[arg-type]
+            center=tuple(d.get("center", (0, 0, 0))),
+            rotations=rots,  # type: ignore[arg-type]
         )
 
 

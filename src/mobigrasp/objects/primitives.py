@@ -134,10 +134,12 @@ def carton_mesh(
         radius=cap_diameter / 2.0, height=cap_height + sunk, sections=sections, transform=cap_tf
     )
     mesh = trimesh.boolean.union([shell, plate, cap], engine="manifold")
+    # manifold3d computes in float32: snap its vertices back onto a 0.1 um grid in float64
+    mesh = trimesh.Trimesh(np.round(np.asarray(mesh.vertices, dtype=np.float64), 7), mesh.faces)
     if not mesh.is_watertight:  # pragma: no cover - manifold3d always returns a closed mesh
         raise InvalidMeshError("carton union is not watertight")
     top = float(mesh.bounds[1, 2])
-    if top > height + 1e-9:
+    if top > height + 1e-6:
         raise InvalidMeshError(
             f"carton cap reaches {top:.4f} m, above the total height {height} m; lower the cap"
         )
@@ -193,8 +195,15 @@ def z_symmetry(order: int, center: Any = (0.0, 0.0, 0.0)) -> Symmetry:
 
 # --- models -----------------------------------------------------------------------------------
 def cuboid(
-    x: float, y: float, z: float, *, name: str = "cuboid", density: float | None = None,
-    mass: float | None = None, spacing: float = 0.003, seed: int = 0,
+    x: float,
+    y: float,
+    z: float,
+    *,
+    name: str = "cuboid",
+    density: float | None = None,
+    mass: float | None = None,
+    spacing: float = 0.003,
+    seed: int = 0,
 ) -> ObjectModel:
     """A box model x * y * z [m]; mass from ``mass`` [kg] or ``density`` [kg/m^3]."""
     mesh = cuboid_mesh(x, y, z)
@@ -204,8 +213,15 @@ def cuboid(
 
 
 def cylinder(
-    radius: float, height: float, *, name: str = "cylinder", density: float | None = None,
-    mass: float | None = None, spacing: float = 0.003, seed: int = 0, sections: int = 64,
+    radius: float,
+    height: float,
+    *,
+    name: str = "cylinder",
+    density: float | None = None,
+    mass: float | None = None,
+    spacing: float = 0.003,
+    seed: int = 0,
+    sections: int = 64,
 ) -> ObjectModel:
     """A cylinder model about z [m]; continuous symmetry about z."""
     mesh = cylinder_mesh(radius, height, sections)
@@ -215,8 +231,13 @@ def cylinder(
 
 
 def milk_carton(
-    *, name: str = "carton", density: float | None = None, mass: float | None = None,
-    spacing: float = 0.003, seed: int = 0, **dims: float,
+    *,
+    name: str = "carton",
+    density: float | None = None,
+    mass: float | None = None,
+    spacing: float = 0.003,
+    seed: int = 0,
+    **dims: float,
 ) -> ObjectModel:
     """The gable-top milk carton model (see :func:`carton_mesh` for ``dims``).
 
@@ -247,14 +268,26 @@ def thesis_object(name: str, *, spacing: float = 0.003, seed: int = 0) -> Object
 
 
 def _model(
-    name: str, mesh: Any, kind: str, symmetry: Symmetry, params: dict[str, Any],
-    density: float | None, mass: float | None, spacing: float, seed: int,
+    name: str,
+    mesh: Any,
+    kind: str,
+    symmetry: Symmetry,
+    params: dict[str, Any],
+    density: float | None,
+    mass: float | None,
+    spacing: float,
+    seed: int,
 ) -> ObjectModel:
     from mobigrasp.objects.builder import model_from_mesh
 
     return model_from_mesh(
-        name, mesh, kind=kind, symmetry=symmetry,
+        name,
+        mesh,
+        kind=kind,
+        symmetry=symmetry,
         density=DEFAULT_DENSITY[kind] if density is None and mass is None else density,
-        mass=mass, spacing=spacing, seed=seed,
+        mass=mass,
+        spacing=spacing,
+        seed=seed,
         provenance={"generator": GENERATOR_VERSION, "parameters": params},
     )

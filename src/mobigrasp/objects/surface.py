@@ -29,13 +29,13 @@ __all__ = ["SURFACE_VERSION", "expected_count", "poisson_disk", "sample_surface"
 
 SURFACE_VERSION = "surface-1"
 _OVERSAMPLE = 8
-# maximal Poisson-disk sets of radius r cover a plane at about 0.7 / r^2 points per area
-_MIS_DENSITY = 0.7
+# maximal Poisson-disk sets of radius r cover a plane at about 0.6 / r^2 points per area
+_MIS_DENSITY = 0.6
 
 
 def expected_count(area: float, spacing: float) -> int:
     """About how many Poisson-disk points of ``spacing`` [m] cover ``area`` [m^2]."""
-    return max(1, int(round(_MIS_DENSITY * area / spacing**2)))
+    return max(1, round(_MIS_DENSITY * area / spacing**2))
 
 
 def sample_surface(

@@ -1,0 +1,137 @@
+"""The parallel jobs behind ``mobigrasp objects grasps`` and ``build-defaults``.
+
+Each job is a top-level function of plain arguments (picklable for the process pool and Ray)
+that opens the library itself and returns a summary dict; a MobigraspError inside a job is
+returned as ``{"error": ...}`` so one bad object does not hide the others' results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mobigrasp.errors import GraspError, LibraryError, MobigraspError
+from mobigrasp.objects import ObjectLibrary, import_mesh, thesis_object
+from mobigrasp.objects.builder import minimum_width
+
+__all__ = ["YCB_OBJECTS", "build_job", "check_fits", "grasp_job", "ycb_dir"]
+
+YCB_OBJECTS = ("003_cracker_box", "004_sugar_box", "005_tomato_soup_can", "006_mustard_bottle")
+_REPO = Path(__file__).resolve().parents[3]
+
+
+def ycb_dir(given: str | Path | None = None) -> Path:
+    """The YCB folder: ``given``, else ``$MOBIGRASP_SHARED/data/ycb``, else
+    ``<repo>/../shared/data/ycb``; LibraryError says where it looked."""
+    if given is not None:
+        candidates = [Path(given)]
+    else:
+        shared = os.environ.get("MOBIGRASP_SHARED")
+        candidates = [Path(shared) / "data" / "ycb"] if shared else []
+        candidates.append(_REPO.parent / "shared" / "data" / "ycb")
+    for c in candidates:
+        if all((c / "meshes" / f"{n}_textured.gltf").is_file() for n in YCB_OBJECTS):
+            return c
+    raise LibraryError(
+        f"YCB meshes not found in {', '.join(map(str, candidates))} (need meshes/"
+        f"<name>_textured.gltf for {', '.join(YCB_OBJECTS)}); pass --ycb DIR or set "
+        "MOBIGRASP_SHARED"
+    )
+
+
+def check_fits(model: Any, gripper: Any) -> None:
+    """GraspError when ``model`` is wider than the gripper's stroke in every direction."""
+    w = minimum_width(model.vertices)
+    if w > gripper.max_width:
+        raise GraspError(
+            f"object {model.name!r} is at least {w:.3f} m wide in every direction, more than the "
+            f"{gripper.name} opens ({gripper.max_width:.3f} m): no grasp can fit; use a smaller "
+            "object or a gripper with a longer stroke"
+        )
+
+
+def _grasp_api() -> tuple[Any, Any]:
+    """``generate_grasps`` and ``GraspConfig`` from the grasping package."""
+    try:
+        from mobigrasp.grasping import GraspConfig, generate_grasps
+    except ImportError:
+        try:
+            from mobigrasp.grasping.generate import generate_grasps
+            from mobigrasp.grasping.grasp_config import GraspConfig
+        except ImportError as e:
+            raise MobigraspError(
+                f"grasp generation is not available in this installation ({e})"
+            ) from e
+    return generate_grasps, GraspConfig
+
+
+def grasp_job(
+    root: str, name: str, gripper_name: str, num: int | None, seed: int
+) -> dict[str, Any]:
+    """Generate grasps of ``gripper_name`` for library object ``name`` and store them."""
+    from mobigrasp.grasping.gripper import get_gripper
+
+    try:
+        lib = ObjectLibrary(root)
+        model = lib.load(name)
+        gripper = get_gripper(gripper_name)
+        check_fits(model, gripper)
+        generate_grasps, GraspConfig = _grasp_api()
+        config = GraspConfig()
+        if num is not None and "num_selected" in {f.name for f in dataclasses.fields(config)}:
+            from mobigrasp.config import from_mapping
+
+            config = from_mapping(GraspConfig, dataclasses.asdict(config), num_selected=num)
+        grasps = generate_grasps(model, gripper, config, seed=seed)
+        if num is not None and len(grasps) > num:
+            grasps = grasps.sorted().subset(np.arange(num))
+        if len(grasps) == 0:
+            raise GraspError(f"no {gripper_name} grasp found for object {name!r}")
+        cfg = dataclasses.asdict(config) if dataclasses.is_dataclass(config) else {}
+        lib.save_grasps(
+            name,
+            grasps,
+            {
+                "generator": f"{generate_grasps.__module__}.{generate_grasps.__name__}",
+                "config": cfg,
+                "seed": seed,
+                "requested": num,
+            },
+        )
+        return {"name": name, "gripper": gripper_name, "grasps": len(grasps)}
+    except MobigraspError as e:
+        return {"name": name, "gripper": gripper_name, "error": f"{type(e).__name__}: {e}"}
+
+
+def build_job(
+    root: str,
+    name: str,
+    mesh: str | None,
+    gripper_name: str,
+    num: int | None,
+    seed: int,
+    overwrite: bool,
+    with_grasps: bool,
+) -> dict[str, Any]:
+    """Build one default object (a thesis primitive, or a YCB mesh when ``mesh`` is given) and,
+    unless present already, its grasps."""
+    lib = ObjectLibrary(root)
+    out: dict[str, Any] = {"name": name}
+    try:
+        built = False
+        if overwrite or name not in lib:
+            model = thesis_object(name) if mesh is None else import_mesh(mesh, name=name)
+            lib.add(model, overwrite=overwrite)
+            built = True
+        out["built"] = built
+        if with_grasps and (built or gripper_name not in lib.grippers(name)):
+            result = grasp_job(root, name, gripper_name, num, seed)
+            if "error" in result:
+                out["error"] = result["error"]
+    except MobigraspError as e:
+        out["error"] = f"{type(e).__name__}: {e}"
+    return out

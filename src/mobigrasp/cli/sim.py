@@ -1,0 +1,88 @@
+"""``mobigrasp sim``: the MuJoCo simulation of DORA.
+
+``mobigrasp sim show [--scene FILE] [--seed N] [--mode WxH] --out DIR`` builds a scene, lets it
+settle and writes rgb.png, depth.png (colour-mapped), masks.png (instance colours) and
+scene.png (an overview from a free camera).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("sim", help="the MuJoCo simulation of DORA")
+    sub = p.add_subparsers(dest="sim_command", metavar="SUBCOMMAND")
+    show = sub.add_parser("show", help="render the fixed camera and an overview of a scene")
+    show.add_argument("--scene", type=Path, help="scene TOML (SceneConfig keys)")
+    show.add_argument("--seed", type=int, help="override the scene's seed")
+    show.add_argument("--mode", help="ZED2 mode: 2208x1242, 1920x1080, 1280x720, 672x376")
+    show.add_argument("--out", type=Path, required=True, help="output folder")
+    show.add_argument("--json", action="store_true", help="print a JSON summary")
+    show.set_defaults(func=_show)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def depth_colormap(depth: NDArray[np.float32]) -> NDArray[np.uint8]:
+    """(H, W, 3) uint8 BGR turbo colours of depth [m] between its 2nd and 98th percentile;
+    invalid (NaN) pixels black."""
+    import cv2
+
+    valid = np.isfinite(depth)
+    out = np.zeros((*depth.shape, 3), np.uint8)
+    if valid.any():
+        lo, hi = np.percentile(depth[valid], [2, 98])
+        scaled = np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1)
+        img = cv2.applyColorMap((np.nan_to_num(scaled) * 255).astype(np.uint8), cv2.COLORMAP_TURBO)
+        out[valid] = img[valid]
+    return out
+
+
+def instance_colours(ids: NDArray[np.int32]) -> NDArray[np.uint8]:
+    """(H, W, 3) uint8 a distinct colour per instance id, background black."""
+    rng = np.random.default_rng(1)
+    lut = rng.integers(60, 256, size=(int(ids.max()) + 1, 3)).astype(np.uint8)
+    lut[0] = 0
+    return lut[ids]
+
+
+def _show(args: argparse.Namespace) -> int:
+    import cv2
+
+    from mobigrasp.sim import SceneConfig, SimWorld, load_scene_config
+
+    cfg = load_scene_config(args.scene) if args.scene else SceneConfig()
+    if args.seed is not None:
+        cfg = dataclasses.replace(cfg, seed=args.seed)
+    if args.mode:
+        cfg = dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, mode=args.mode))
+    args.out.mkdir(parents=True, exist_ok=True)
+    with SimWorld(cfg) as world:
+        frame = world.render()
+        overview = world.render_overview()
+    files = {
+        "rgb": args.out / "rgb.png",
+        "depth": args.out / "depth.png",
+        "masks": args.out / "masks.png",
+        "scene": args.out / "scene.png",
+    }
+    cv2.imwrite(str(files["rgb"]), frame.rgb[:, :, ::-1])
+    cv2.imwrite(str(files["depth"]), depth_colormap(frame.depth))
+    cv2.imwrite(str(files["masks"]), instance_colours(frame.instance_ids)[:, :, ::-1])
+    cv2.imwrite(str(files["scene"]), overview[:, :, ::-1])
+    if args.json:
+        print(json.dumps({k: str(v) for k, v in files.items()} | {"mode": frame.mode,
+                                                                    "labels": frame.labels}))
+    else:
+        for k, v in files.items():
+            print(f"wrote {v} ({k})")
+    return 0

@@ -1,0 +1,235 @@
+"""Evaluate hand poses against a surface cloud: finger placement, collision, antipodality, quality.
+
+A hand candidate is a line origin ``o`` and a rotation ``R = [x y z]`` (approach, closing, hand
+axis; the grasp frame of :mod:`mobigrasp.grasping.gripper`), tried at centre depths ``t`` along
+``x``. For each (candidate, depth), vectorised over candidates and cloud points:
+
+1. closing region: the points the pads sweep when they close, ``|x - t| <= pad_length / 2`` and
+   ``|z| <= finger_height / 2`` (any ``y``); at least ``min_points`` of them;
+2. finger placement: the hand slides along ``y`` to centre the fingers on those points; the object
+   width ``w`` is their extent in ``y`` and the fingers open to ``w + clearance``, which must fit
+   the stroke;
+3. collision: no point in the two finger boxes (outside the opening, ``finger_thickness`` thick,
+   from the palm plane at ``-finger_depth(opening)`` to the fingertips at ``+pad_length / 2``) or
+   in the palm box (``palm_size`` behind the palm plane), each grown by ``collision_margin``.
+   The palm plane moves with the opening: the RG6's depth curve enters here;
+4. antipodality: the contact patch of each pad is the closing-region points within
+   ``contact_tolerance`` of the outermost one; the mean outward normal of each patch must lie in
+   the friction cone about the pad's pushing direction, and so must the line joining the patch
+   centroids (two-contact force closure, Nguyen 1988);
+5. quality: the fraction of ``num_perturbations`` perturbed closings that stay antipodal with
+   both contacts on the pads. Each draws a contact point (its normal) anywhere on each patch,
+   tilts the closing direction by a Gaussian ``perturb_rotation``, shifts the hand along its
+   approach and hand axis by a Gaussian ``perturb_translation`` (a contact pushed off the pad
+   is lost), and lowers the friction to ``mu * U(1 - perturb_friction, 1)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mobigrasp.grasping.grasp_config import GraspConfig
+from mobigrasp.grasping.gripper import ParallelJawGripper
+
+__all__ = ["HandEvaluation", "evaluate_hands"]
+
+_CHUNK_ELEMENTS = 400_000  # candidates x points per vectorised block
+
+
+@dataclass(frozen=True)
+class HandEvaluation:
+    """Results of :func:`evaluate_hands` for C candidates at D depths.
+
+    Attributes:
+        valid: (C, D) bool, passed every check.
+        centres: (C, D, 3) [m] grasp centres (after the finger placement), object frame.
+        widths: (C, D) [m] object width between the pads (NaN where not valid).
+        quality: (C, D) in [0, 1] (0 where not valid).
+        counts: how many (candidate, depth) pairs were tried and failed at each check, in order
+            ``tried``, ``no_points``, ``not_antipodal``, ``too_wide``, ``collision``, ``valid``.
+        min_antipodal_width: [m] the narrowest antipodal closing found, stroke ignored (inf if
+            none): what to report when nothing fits the gripper.
+    """
+
+    valid: NDArray[np.bool_]
+    centres: NDArray[np.float64]
+    widths: NDArray[np.float64]
+    quality: NDArray[np.float64]
+    counts: dict[str, int]
+    min_antipodal_width: float
+
+
+def _unit(v: NDArray[np.floating]) -> NDArray[np.floating]:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(n, 1e-12)
+
+
+def _pick(mask: NDArray[np.bool_], u: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Column index of a random True per row: ``u`` (V, P) uniforms in [0, 1) pick the element."""
+    rows, cols = np.nonzero(mask)
+    counts = np.bincount(rows, minlength=len(mask))
+    offsets = np.cumsum(counts) - counts
+    r = np.minimum((u * counts[:, None]).astype(np.int64), counts[:, None] - 1)
+    return cols[offsets[:, None] + r]
+
+
+def _quality(
+    left: NDArray[np.bool_],
+    right: NDArray[np.bool_],
+    normals: NDArray[np.float64],
+    closing: NDArray[np.float64],
+    line: NDArray[np.float64],
+    contacts_xz: NDArray[np.float64],
+    pad_xz: tuple[float, float],
+    config: GraspConfig,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """Fraction of perturbed closings that stay antipodal and on the pads, (V,) in [0, 1].
+
+    ``contacts_xz`` (V, 2, 2): (x, z) of the left and right patch centroids in the hand frame;
+    ``pad_xz``: half pad length and half finger height.
+    """
+    v, p = len(left), config.num_perturbations
+    nL = normals[_pick(left, rng.random((v, p)))]  # (V, P, 3)
+    nR = normals[_pick(right, rng.random((v, p)))]
+    y = _unit(closing[:, None, :] + config.perturb_rotation * rng.standard_normal((v, p, 3)))
+    mu = config.friction * (1.0 - config.perturb_friction * rng.random((v, p)))
+    cos_cone = 1.0 / np.sqrt(1.0 + mu**2)
+    u = line[:, None, :]
+    shift = config.perturb_translation * rng.standard_normal((v, p, 1, 2))  # hand (x, z) error
+    on_pad = np.all(np.abs(contacts_xz[:, None] - shift) <= np.asarray(pad_xz), axis=(2, 3))
+    ok = (
+        on_pad
+        & (-np.sum(nL * y, axis=-1) >= cos_cone)
+        & (np.sum(nR * y, axis=-1) >= cos_cone)
+        & (-np.sum(nL * u, axis=-1) >= cos_cone)
+        & (np.sum(nR * u, axis=-1) >= cos_cone)
+    )
+    return np.asarray(ok.mean(axis=1), dtype=np.float64)
+
+
+def evaluate_hands(
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    origins: NDArray[np.float64],
+    rotations: NDArray[np.float64],
+    depths: NDArray[np.float64],
+    gripper: ParallelJawGripper,
+    config: GraspConfig,
+    rng: np.random.Generator,
+) -> HandEvaluation:
+    """Check C hand candidates at D depths against the cloud (see the module docstring).
+
+    Args:
+        points: (M, 3) [m] surface cloud, object frame.
+        normals: (M, 3) unit outward normals.
+        origins: (C, 3) [m] points the hand moves in from, object frame.
+        rotations: (C, 3, 3) ``R_object_grasp`` (columns approach, closing, hand axis).
+        depths: (D,) [m] centre offsets along the approach from ``origins``.
+        rng: source of the quality perturbations (consumed in a fixed order).
+    """
+    P32 = np.ascontiguousarray(points, dtype=np.float32)
+    N64 = np.asarray(normals, dtype=float)
+    P64 = np.asarray(points, dtype=float)
+    C, D, M = len(origins), len(depths), len(points)
+    valid = np.zeros((C, D), dtype=bool)
+    centres = np.zeros((C, D, 3))
+    widths = np.full((C, D), np.nan)
+    quality = np.zeros((C, D))
+    counts = dict.fromkeys(("tried", "no_points", "not_antipodal", "too_wide", "collision"), 0)
+    min_anti = np.inf
+
+    half_pad = gripper.pad_length / 2.0
+    half_h = gripper.finger_height / 2.0
+    palm_x, palm_y, palm_z = gripper.palm_size
+    thick = gripper.finger_thickness
+    cos0 = config.cone_cos
+    tol = config.contact_tolerance
+    m = np.float32(config.collision_margin)
+    step = max(1, _CHUNK_ELEMENTS // max(M, 1))
+    for start in range(0, C, step):
+        sl = slice(start, min(start + step, C))
+        R = np.asarray(rotations[sl], dtype=float)
+        O = np.asarray(origins[sl], dtype=float)
+        Q = (P32[None] - O[:, None].astype(np.float32)) @ R.astype(np.float32)  # (c, M, 3)
+        x, y, z = Q[..., 0], Q[..., 1], Q[..., 2]
+        az = np.abs(z)
+        zf = az <= half_h
+        zm = az <= half_h + m
+        zpm = az <= palm_z / 2.0 + m
+        for k, t in enumerate(np.asarray(depths, dtype=float)):
+            xt = x - np.float32(t)
+            tube = zf & (np.abs(xt) <= half_pad)
+            n_in = tube.sum(axis=1)
+            counts["tried"] += len(n_in)
+            has = np.flatnonzero(n_in >= config.min_points)
+            counts["no_points"] += len(n_in) - len(has)
+            if len(has) == 0:
+                continue
+            tb, yb = tube[has], y[has]
+            ylo = np.where(tb, yb, np.inf).min(axis=1).astype(float)
+            yhi = np.where(tb, yb, -np.inf).max(axis=1).astype(float)
+            w = yhi - ylo
+            left = tb & (yb <= (ylo + tol)[:, None])
+            right = tb & (yb >= (yhi - tol)[:, None])
+            Lf, Rf = left.astype(float), right.astype(float)
+            nl, nr = Lf.sum(axis=1), Rf.sum(axis=1)
+            nL = _unit(Lf @ N64)
+            nR = _unit(Rf @ N64)
+            cL, cR = (Lf @ P64) / nl[:, None], (Rf @ P64) / nr[:, None]
+            line = _unit(cR - cL)
+            closing = R[has, :, 1]
+            anti = (
+                (-np.sum(nL * closing, axis=1) >= cos0)
+                & (np.sum(nR * closing, axis=1) >= cos0)
+                & (-np.sum(nL * line, axis=1) >= cos0)
+                & (np.sum(nR * line, axis=1) >= cos0)
+            )
+            counts["not_antipodal"] += int(np.sum(~anti))
+            if np.any(anti):
+                min_anti = min(min_anti, float(w[anti].min()))
+            opening = w + config.clearance
+            fits = anti & (opening <= gripper.max_width + 1e-9) & (w >= gripper.min_width)
+            counts["too_wide"] += int(np.sum(anti & ~fits))
+            sel = np.flatnonzero(fits)
+            if len(sel) == 0:
+                continue
+            rows = has[sel]
+            opening = opening[sel]
+            shift = (ylo[sel] + yhi[sel]) / 2.0
+            d = gripper.finger_depth(np.clip(opening, gripper.min_width, gripper.max_width))
+            xs = xt[rows]
+            yc = np.abs(y[rows] - shift[:, None].astype(np.float32))
+            half = (opening / 2.0)[:, None].astype(np.float32)
+            d32 = d[:, None].astype(np.float32)
+            # boxes grown by the margin: the voxel cloud sits up to ~a voxel off the surface
+            finger = (
+                zm[rows] & (xs >= -d32 - m) & (xs <= half_pad + m)
+                & (yc >= half - m) & (yc <= half + thick + m)
+            )
+            palm = (
+                zpm[rows] & (xs < -d32 + m) & (xs >= -d32 - palm_x - m)
+                & (yc <= palm_y / 2.0 + m)
+            )
+            free = ~(finger | palm).any(axis=1)
+            counts["collision"] += int(np.sum(~free))
+            if not np.any(free):
+                continue
+            ok = sel[free]
+            gi = start + has[ok]  # global candidate indices
+            Rg, Og = R[has[ok]], O[has[ok]]
+            c2 = np.stack([cL[ok], cR[ok]], axis=1) - Og[:, None]  # (V, 2, 3)
+            xz = np.einsum("vsk,vkj->vsj", c2, Rg[:, :, [0, 2]]) - [t, 0.0]
+            q = _quality(
+                left[ok], right[ok], N64, closing[ok], line[ok], xz, (half_pad, half_h),
+                config, rng,
+            )
+            valid[gi, k] = True
+            widths[gi, k] = w[ok]
+            quality[gi, k] = q
+            centres[gi, k] = Og + Rg[:, :, 0] * t + Rg[:, :, 1] * shift[free][:, None]
+    counts["valid"] = int(valid.sum())
+    return HandEvaluation(valid, centres, widths, quality, counts, min_anti)

@@ -1,0 +1,142 @@
+"""Tag layouts (where each AprilTag sits on the robot) and tag detection with pupil_apriltags.
+
+Frames: a tag frame ``tag<k>`` has its origin at the tag centre, z out of the tag, x along the
+printed image's columns (left to right) and y along its rows upwards (bottom to top), as in
+:mod:`mobigrasp.robot.specs`. The detector reports corners against its own frame (AprilTag 3:
+x right, y down, z into the tag, corners at (-s, s), (s, s), (s, -s), (-s, -s) for half-size
+s); ``TagLayout.T_tag_detector`` maps it into the tag frame (Rx(pi) by default).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mobigrasp.errors import LocalizationError
+
+__all__ = ["DETECTOR_CORNERS", "TagDetection", "TagLayout", "detect_tags"]
+
+#: (4, 2) corner coordinates in the detector's tag frame, in units of the half size.
+DETECTOR_CORNERS = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
+_RX_PI = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class TagLayout:
+    """Tags on a rigid body (the robot base): id -> ``T_base_tag`` (4, 4) [m] and side [m].
+
+    Attributes:
+        poses: tag id -> (4, 4) pose of the tag frame in the base frame.
+        sizes: tag id -> side of the black square [m].
+        base_frame: name of the body frame (``base``).
+        T_tag_detector: (4, 4) the detector's tag frame in ours (Rx(pi): AprilTag 3).
+    """
+
+    poses: Mapping[int, NDArray[np.float64]]
+    sizes: Mapping[int, float]
+    base_frame: str = "base"
+    T_tag_detector: NDArray[np.float64] = field(default_factory=lambda: _RX_PI.copy())
+
+    def __post_init__(self) -> None:
+        poses = {}
+        for k, T in self.poses.items():
+            M = np.array(T, dtype=float)
+            if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+                raise LocalizationError(f"tag {k}: T_base_tag must be a finite (4, 4) matrix")
+            M.flags.writeable = False
+            poses[int(k)] = M
+        sizes = {int(k): float(v) for k, v in self.sizes.items()}
+        if set(poses) != set(sizes):
+            raise LocalizationError(
+                f"tag layout: poses for ids {sorted(poses)} but sizes for ids {sorted(sizes)}"
+            )
+        if not poses:
+            raise LocalizationError("a tag layout needs at least one tag")
+        bad = [k for k, s in sizes.items() if not s > 0]
+        if bad:
+            raise LocalizationError(f"tag sizes must be positive; ids {bad} are not")
+        object.__setattr__(self, "poses", poses)
+        object.__setattr__(self, "sizes", sizes)
+        Td = np.array(self.T_tag_detector, dtype=float)
+        Td.flags.writeable = False
+        object.__setattr__(self, "T_tag_detector", Td)
+
+    @classmethod
+    def from_specs(cls, specs: Iterable[Any], base_frame: str = "base") -> TagLayout:
+        """From objects with ``tag_id``, ``size`` and ``T_base_tag`` (robot.specs.TagSpec)."""
+        specs = list(specs)
+        return cls(
+            {int(s.tag_id): np.asarray(s.T_base_tag) for s in specs},
+            {int(s.tag_id): float(s.size) for s in specs},
+            base_frame,
+        )
+
+    @property
+    def ids(self) -> tuple[int, ...]:
+        return tuple(sorted(self.poses))
+
+    def corners_tag(self, tag_id: int) -> NDArray[np.float64]:
+        """(4, 3) [m] the tag's corners in its own frame, in the detector's corner order."""
+        s = self.sizes[tag_id] / 2.0
+        c = np.zeros((4, 3))
+        c[:, :2] = DETECTOR_CORNERS * s
+        return c @ self.T_tag_detector[:3, :3].T + self.T_tag_detector[:3, 3]
+
+    def corners_base(self, tag_id: int) -> NDArray[np.float64]:
+        """(4, 3) [m] the tag's corners in the base frame, in the detector's corner order."""
+        T = self.poses[tag_id]
+        return self.corners_tag(tag_id) @ T[:3, :3].T + T[:3, 3]
+
+
+@dataclass(frozen=True)
+class TagDetection:
+    """One detected tag: id, corners (4, 2) [px] in the detector's order, centre (2,) [px],
+    decision margin (higher is surer) and corrected bit errors (hamming)."""
+
+    tag_id: int
+    corners: NDArray[np.float64]
+    center: NDArray[np.float64]
+    decision_margin: float
+    hamming: int
+
+
+@lru_cache(maxsize=4)
+def _detector(families: str, nthreads: int, quad_decimate: float) -> Any:
+    try:
+        from pupil_apriltags import Detector
+    except ImportError as e:  # pragma: no cover - a core dependency
+        raise LocalizationError(
+            "tag detection needs pupil-apriltags; install it with `pip install pupil-apriltags`"
+        ) from e
+    return Detector(families=families, nthreads=nthreads, quad_decimate=quad_decimate)
+
+
+def detect_tags(
+    image: ArrayLike,
+    *,
+    family: str = "tag36h11",
+    nthreads: int = 2,
+    quad_decimate: float = 1.0,
+    max_hamming: int = 1,
+) -> list[TagDetection]:
+    """Detect AprilTags in an image (H, W) grey or (H, W, 3) RGB uint8, sorted by id."""
+    img = np.asarray(image)
+    if img.ndim == 3:
+        img = (img[..., :3].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32))
+        img = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    if img.ndim != 2:
+        raise LocalizationError(f"tag detection needs an (H, W) or (H, W, 3) image, got {img.shape}")
+    img = np.ascontiguousarray(img, dtype=np.uint8)
+    dets = _detector(family, int(nthreads), float(quad_decimate)).detect(img)
+    out = [
+        TagDetection(int(d.tag_id), np.asarray(d.corners, float), np.asarray(d.center, float),
+                     float(d.decision_margin), int(d.hamming))
+        for d in dets
+        if int(d.hamming) <= max_hamming
+    ]
+    return sorted(out, key=lambda d: d.tag_id)

@@ -1,0 +1,78 @@
+"""Perception: RGB-D frames, segmentation, object clouds, identification, pose estimation and
+grasps in the camera frame."""
+
+from mobigrasp.perception.bags import BagTopics, read_bag_frames
+from mobigrasp.perception.cloud import (
+    CloudFilterConfig,
+    object_cloud,
+    radius_filter,
+    statistical_outlier_filter,
+    voxel_downsample,
+)
+from mobigrasp.perception.frame import RGBDFrame
+from mobigrasp.perception.grasps import grasp_matrix, grasps_in_camera
+from mobigrasp.perception.identify import IdentifyConfig, Identification, identify, size_score
+from mobigrasp.perception.intrinsics import CameraIntrinsics
+from mobigrasp.perception.pose import (
+    PoseConfig,
+    PoseEstimate,
+    estimate_pose,
+    free_space_violation,
+    pose_preset,
+    score_pose,
+)
+from mobigrasp.perception.segmentation import (
+    Plane,
+    Segment,
+    Segmenter,
+    TabletopConfig,
+    TabletopSegmenter,
+    fit_support_plane,
+)
+from mobigrasp.perception.select import choose_target, draw_overlay
+from mobigrasp.perception.sources import (
+    FrameSource,
+    RealSenseSource,
+    ZedSource,
+    frame_from_sim,
+    load_frame,
+    save_frame,
+)
+
+__all__ = [
+    "BagTopics",
+    "CameraIntrinsics",
+    "CloudFilterConfig",
+    "FrameSource",
+    "IdentifyConfig",
+    "Identification",
+    "Plane",
+    "PoseConfig",
+    "PoseEstimate",
+    "RGBDFrame",
+    "RealSenseSource",
+    "Segment",
+    "Segmenter",
+    "TabletopConfig",
+    "TabletopSegmenter",
+    "ZedSource",
+    "choose_target",
+    "draw_overlay",
+    "estimate_pose",
+    "fit_support_plane",
+    "frame_from_sim",
+    "free_space_violation",
+    "grasp_matrix",
+    "grasps_in_camera",
+    "identify",
+    "load_frame",
+    "object_cloud",
+    "pose_preset",
+    "radius_filter",
+    "read_bag_frames",
+    "save_frame",
+    "score_pose",
+    "size_score",
+    "statistical_outlier_filter",
+    "voxel_downsample",
+]

@@ -1,0 +1,143 @@
+"""Identification: which library object (or ``unknown``) a segment's cloud shows.
+
+Two cues, cheap first: the size of the view against each model's resting poses (height above
+the support plane and footprint: a partial view is never much larger than the object, and
+its height above the table is the object's), then the fitness of the registered model for the
+candidates that pass the size gate. The best accepted registration names the segment; when no
+candidate's pose is accepted the segment is ``unknown``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mobigrasp.config import bounds
+from mobigrasp.errors import PerceptionError
+from mobigrasp.objects.model import ObjectModel
+from mobigrasp.perception.frame import RGBDFrame
+from mobigrasp.perception.pose import PoseConfig, PoseEstimate, _model_data, estimate_pose
+from mobigrasp.perception.segmentation import Plane
+
+__all__ = ["IdentifyConfig", "Identification", "identify", "size_score"]
+
+UNKNOWN = "unknown"
+
+
+@dataclass(frozen=True)
+class IdentifyConfig:
+    """``size_tolerance``: relative slack of the size cue; ``min_size_score``: gate before
+    registration; ``max_candidates``: at most this many models registered per segment."""
+
+    size_tolerance: float = field(default=0.2, metadata=bounds(0.01, 5.0))
+    min_size_score: float = field(default=0.05, metadata=bounds(0.0, 1.0))
+    max_candidates: int = field(default=4, metadata=bounds(1, 1000))
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The identity of one segment: ``label`` (a model name or ``unknown``), ``score`` in
+    [0, 1], the accepted ``estimate`` of that model (None when unknown), and the per-model
+    ``scores`` (size cue x fitness; 0 for models gated out or rejected) with reasons."""
+
+    label: str
+    score: float
+    estimate: PoseEstimate | None
+    scores: dict[str, float]
+    reasons: dict[str, str]
+
+
+def _extent2(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Sorted (2,) extents of 2-D points along their principal axes."""
+    c = p - p.mean(axis=0)
+    _, _, vt = np.linalg.svd(c, full_matrices=False)
+    e = c @ vt.T
+    return np.sort(np.percentile(e, 98, axis=0) - np.percentile(e, 2, axis=0))[::-1]
+
+
+def size_score(
+    model: ObjectModel, points_camera: ArrayLike, plane: Plane | None, tolerance: float = 0.2,
+    rest_poses: NDArray[np.float64] | None = None,
+) -> float:
+    """How well the view's size fits the model, in [0, 1] (1: a perfect fit).
+
+    With a plane: the view's height above it must match the model's height in one of its
+    resting poses and its footprint must not exceed the model's. Without: the view's principal
+    extents must not exceed the model's.
+    """
+    p = np.asarray(points_camera, dtype=float)
+    if len(p) < 10:
+        return 0.0
+    tol = float(tolerance)
+    if plane is None:
+        obs = np.sort(np.ptp(p - p.mean(axis=0), axis=0))
+        c = p - p.mean(axis=0)
+        _, _, vt = np.linalg.svd(c, full_matrices=False)
+        obs = np.sort(np.percentile(c @ vt.T, 98, axis=0) - np.percentile(c @ vt.T, 2, axis=0))
+        ext = np.sort(model.extents)
+        over = np.maximum(obs / (ext * (1 + tol)) - 1.0, 0.0)
+        return float(np.exp(-np.sum((over / tol) ** 2)) * min(1.0, obs[-1] / (0.5 * ext[-1])))
+    h_obs = float(np.percentile(plane.height(p), 99))
+    flat = plane.project(p)
+    # 2-D footprint in the plane: drop the normal component through an orthonormal basis
+    n = plane.n
+    x = np.cross([0.0, 1.0, 0.0], n)
+    x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    y = np.cross(n, x)
+    foot_obs = _extent2(np.stack([flat @ x, flat @ y], axis=1))
+    rests = rest_poses if rest_poses is not None else _model_data(model).stable_poses(PoseConfig())
+    best = 0.0
+    mp = np.asarray(model.points)
+    for T in rests:
+        q = mp @ T[:3, :3].T + T[:3, 3]
+        h = float(q[:, 2].max() - q[:, 2].min())
+        foot = _extent2(q[:, :2])
+        s_h = np.exp(-(((h_obs - h) / (tol * h)) ** 2))
+        over = np.maximum(foot_obs / (foot * (1 + tol)) - 1.0, 0.0)
+        s_f = np.exp(-np.sum((over / tol) ** 2))
+        best = max(best, float(s_h * s_f))
+    return best
+
+
+def identify(
+    points_camera: ArrayLike,
+    models: Sequence[ObjectModel],
+    *,
+    plane: Plane | None = None,
+    pose_config: PoseConfig | None = None,
+    config: IdentifyConfig | None = None,
+    frame: RGBDFrame | None = None,
+) -> Identification:
+    """Identify the object whose view (N, 3) [m] (camera frame, outliers removed) is given."""
+    if not models:
+        raise PerceptionError("identification needs at least one candidate model (the library is empty)")
+    cfg = config or IdentifyConfig()
+    pcfg = pose_config or PoseConfig()
+    p = np.asarray(points_camera, dtype=float)
+    sizes = {
+        m.name: size_score(m, p, plane, cfg.size_tolerance,
+                           _model_data(m).stable_poses(pcfg) if plane is not None else None)
+        for m in models
+    }
+    ranked = sorted(models, key=lambda m: -sizes[m.name])
+    scores = {m.name: 0.0 for m in models}
+    reasons = {m.name: f"size cue {sizes[m.name]:.2f} below {cfg.min_size_score}" for m in models}
+    best: tuple[float, float, PoseEstimate] | None = None
+    for m in ranked[: cfg.max_candidates]:
+        if sizes[m.name] < cfg.min_size_score:
+            continue
+        est = estimate_pose(m, p, plane=plane, config=pcfg, frame=frame)
+        reasons[m.name] = f"size {sizes[m.name]:.2f}, {est.reason} (fitness {est.fitness:.2f})"
+        if not est.accepted:
+            continue
+        scores[m.name] = float(sizes[m.name] * est.fitness)
+        key = (round(est.fitness, 2) * (0.5 + 0.5 * sizes[m.name]), -est.rmse)
+        if best is None or key > (best[0], best[1]):
+            best = (key[0], key[1], est)
+    if best is None:
+        return Identification(UNKNOWN, 0.0, None, scores, reasons)
+    est = best[2]
+    return Identification(est.object_name, scores[est.object_name], est, scores, reasons)

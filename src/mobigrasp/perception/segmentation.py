@@ -1,0 +1,290 @@
+"""Segmentation: object masks from an RGB-D frame, behind one interface (:class:`Segmenter`).
+
+The default :class:`TabletopSegmenter` is unsupervised: it fits the support plane to the
+organized cloud on a subsampled image grid (vectorised RANSAC + least-squares refinement), keeps
+the pixels above the plane within a height band, breaks them at depth discontinuities, labels
+connected components on the grid, and brings each component back to full resolution with its
+small holes (missing stereo depth) filled by morphology.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mobigrasp.config import bounds
+from mobigrasp.errors import PerceptionError
+from mobigrasp.perception.frame import RGBDFrame
+
+__all__ = [
+    "Plane",
+    "Segment",
+    "Segmenter",
+    "TabletopConfig",
+    "TabletopSegmenter",
+    "fit_support_plane",
+]
+
+
+@dataclass(frozen=True)
+class Plane:
+    """A plane ``normal . p + offset = 0`` in the camera frame, normal (3,) unit, pointing to the
+    camera side (``height(p) > 0`` above the table). ``inlier_fraction`` of the fitted points."""
+
+    normal: tuple[float, float, float]
+    offset: float
+    inlier_fraction: float = 1.0
+
+    @property
+    def n(self) -> NDArray[np.float64]:
+        return np.asarray(self.normal, dtype=float)
+
+    def height(self, points: NDArray[np.floating]) -> NDArray[np.float64]:
+        """Signed distances [m] of points (..., 3) above the plane."""
+        return np.asarray(points, dtype=float) @ self.n + self.offset
+
+    def project(self, points: NDArray[np.floating]) -> NDArray[np.float64]:
+        """Orthogonal projections (..., 3) [m] of the points onto the plane."""
+        p = np.asarray(points, dtype=float)
+        return p - self.height(p)[..., None] * self.n
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One object hypothesis in an image.
+
+    Attributes:
+        mask: (H, W) bool, full image resolution.
+        score: confidence in [0, 1].
+        label: ``object`` before identification, then a library name or ``unknown``.
+        bbox: (u0, v0, u1, v1) [px], inclusive-exclusive pixel box of the mask.
+        plane: the support plane the object stands on (camera frame), if known.
+    """
+
+    mask: NDArray[np.bool_]
+    score: float
+    label: str = "object"
+    bbox: tuple[int, int, int, int] = (0, 0, 0, 0)
+    plane: Plane | None = None
+
+    def __post_init__(self) -> None:
+        m = np.array(self.mask, dtype=bool, copy=True)
+        if m.ndim != 2:
+            raise PerceptionError(f"a segment mask is (H, W), got {m.shape}")
+        m.flags.writeable = False
+        object.__setattr__(self, "mask", m)
+        if self.bbox == (0, 0, 0, 0) and m.any():
+            rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+            bb = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
+            object.__setattr__(self, "bbox", bb)
+
+    @property
+    def area(self) -> int:
+        return int(self.mask.sum())
+
+    def with_label(self, label: str, score: float | None = None) -> Segment:
+        return Segment(self.mask, self.score if score is None else score, label, self.bbox, self.plane)
+
+
+class Segmenter(Protocol):
+    """Anything that turns a frame into object segments."""
+
+    def segment(self, frame: RGBDFrame) -> list[Segment]: ...
+
+
+@dataclass(frozen=True)
+class TabletopConfig:
+    """Parameters of :class:`TabletopSegmenter` (lengths in metres, areas in full-res pixels)."""
+
+    stride: int = field(default=0, metadata=bounds(0, 16))  # 0: auto (grid of ~320 columns)
+    plane_threshold: float = field(default=0.012, metadata=bounds(1e-4, 0.2))
+    ransac_iterations: int = field(default=256, metadata=bounds(8, 10000))
+    ransac_sample: int = field(default=4000, metadata=bounds(100, 10**6))
+    min_plane_fraction: float = field(default=0.15, metadata=bounds(0.0, 1.0))
+    max_tilt_deg: float = field(default=80.0, metadata=bounds(0.0, 90.0))
+    min_height: float = field(default=0.015, metadata=bounds(0.0, 1.0))
+    max_height: float = field(default=0.45, metadata=bounds(0.0, 5.0))
+    max_depth: float = field(default=4.0, metadata=bounds(0.1, 50.0))
+    depth_jump: float = field(default=0.04, metadata=bounds(0.001, 1.0))  # relative to depth
+    max_base_height: float = field(default=0.06, metadata=bounds(0.0, 1.0))
+    attach_distance: float = field(default=0.15, metadata=bounds(0.0, 2.0))
+    min_area: int = field(default=400, metadata=bounds(1, 10**8))
+    close_px: int = field(default=5, metadata=bounds(0, 50))
+    seed: int = 0
+
+
+def _grid_stride(cfg: TabletopConfig, width: int) -> int:
+    return cfg.stride if cfg.stride > 0 else max(1, round(width / 320))
+
+
+def fit_support_plane(
+    points: NDArray[np.floating], cfg: TabletopConfig | None = None
+) -> Plane:
+    """Fit the dominant plane facing the camera to points (N, 3) [m] (NaN rows ignored).
+
+    Vectorised RANSAC: all hypotheses are scored at once on a random subsample, the best is
+    refined by least squares on its inliers. Planes seen edge-on (tilt over ``max_tilt_deg``
+    between normal and viewing ray) are not support planes. Raises PerceptionError when no plane
+    holds ``min_plane_fraction`` of the points.
+    """
+    cfg = cfg or TabletopConfig()
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    p = p[np.all(np.isfinite(p), axis=1) & (p[:, 2] < cfg.max_depth)]
+    if len(p) < 50:
+        raise PerceptionError(
+            f"only {len(p)} points with depth: cannot fit a support plane (is the depth empty?)"
+        )
+    rng = np.random.default_rng(cfg.seed)
+    sub = p[rng.choice(len(p), min(cfg.ransac_sample, len(p)), replace=False)]
+    tri = sub[rng.integers(0, len(sub), size=(cfg.ransac_iterations, 3))]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-9
+    n = n[ok] / norm[ok, None]
+    d = -np.einsum("ij,ij->i", n, tri[ok, 0])
+    ray = tri[ok, 0] / np.linalg.norm(tri[ok, 0], axis=1, keepdims=True)
+    facing = np.abs(np.einsum("ij,ij->i", n, ray)) >= np.cos(np.radians(cfg.max_tilt_deg))
+    n, d = n[facing], d[facing]
+    if len(n) == 0:
+        raise PerceptionError("no support plane: every plane hypothesis is seen edge-on")
+    counts = (np.abs(sub @ n.T + d) < cfg.plane_threshold).sum(axis=0)
+    best = int(np.argmax(counts))
+    nb, db = n[best], d[best]
+    for _ in range(2):  # least-squares refinement on the inliers of all points
+        inl = p[np.abs(p @ nb + db) < cfg.plane_threshold]
+        if len(inl) < 3:
+            break
+        c = inl.mean(axis=0)
+        _, _, vt = np.linalg.svd(inl - c, full_matrices=False)
+        nb = vt[2]
+        db = -float(nb @ c)
+    if db < 0:  # the camera (origin) must be above the plane: height(0) = d > 0
+        nb, db = -nb, -db
+    frac = float((np.abs(p @ nb + db) < cfg.plane_threshold).mean())
+    if frac < cfg.min_plane_fraction:
+        raise PerceptionError(
+            f"no support plane: the best plane holds {100 * frac:.1f} % of the points (need "
+            f"{100 * cfg.min_plane_fraction:.0f} %); is a table in view?"
+        )
+    return Plane((float(nb[0]), float(nb[1]), float(nb[2])), float(db), frac)
+
+
+def _attach_floating(
+    labels: NDArray[np.int32], grounded: NDArray[np.bool_], cloud: NDArray[np.float32],
+    plane: Plane, max_dist: float,
+) -> NDArray[np.int32]:
+    """Merge components that do not touch the plane (a mug's inside, a handle cut off by a depth
+    jump) into the grounded component they border on the grid, when their plane-projected
+    centroids are within ``max_dist`` [m]. Nothing floats: what does not stand on the table is
+    held by a neighbour."""
+    from scipy import ndimage
+
+    n = len(grounded) - 1
+    ground_lab = np.where(grounded[labels], labels, 0)
+    near = ndimage.grey_dilation(ground_lab, size=(5, 5))
+    flat = np.nan_to_num(plane.project(cloud), nan=0.0).reshape(-1, 3)
+    lab_flat = labels.ravel()
+    cnt = np.maximum(np.bincount(lab_flat, minlength=n + 1), 1)
+    cent = np.stack([np.bincount(lab_flat, flat[:, i], n + 1) for i in range(3)], 1) / cnt[:, None]
+    out = labels.copy()
+    for lab in np.flatnonzero(~grounded[1:]) + 1:
+        sel = labels == lab
+        cand = near[sel]
+        cand = cand[cand > 0]
+        if len(cand) == 0:
+            continue
+        target = int(np.bincount(cand).argmax())
+        if np.linalg.norm(cent[lab] - cent[target]) <= max_dist:
+            out[sel] = target
+    return out
+
+
+class TabletopSegmenter:
+    """Unsupervised segmentation of objects standing on a support plane (see module doc)."""
+
+    def __init__(self, config: TabletopConfig | None = None) -> None:
+        self.config = config or TabletopConfig()
+
+    def support_plane(self, frame: RGBDFrame) -> Plane:
+        frame.require_depth()
+        s = _grid_stride(self.config, frame.intrinsics.width)
+        return fit_support_plane(frame.organized_cloud(s), self.config)
+
+    def segment(self, frame: RGBDFrame) -> list[Segment]:
+        """Segments sorted by area (largest first); empty when nothing stands on the plane."""
+        import cv2
+        from scipy import ndimage
+
+        cfg = self.config
+        plane = self.support_plane(frame)
+        s = _grid_stride(cfg, frame.intrinsics.width)
+        cloud = frame.organized_cloud(s)
+        z = cloud[..., 2]
+        h = np.nan_to_num(plane.height(cloud), nan=-1.0)
+        above = (h > cfg.min_height) & (h < cfg.max_height) & (np.nan_to_num(z, nan=1e9) < cfg.max_depth)
+        # depth discontinuities break components: relative jump to any 4-neighbour
+        # (NaN neighbours compare False: missing depth is not a discontinuity)
+        jump = np.zeros_like(above)
+        with np.errstate(invalid="ignore"):
+            dz_v = np.abs(np.diff(z, axis=0)) > cfg.depth_jump * np.fmax(z[1:], z[:-1])
+            dz_h = np.abs(np.diff(z, axis=1)) > cfg.depth_jump * np.fmax(z[:, 1:], z[:, :-1])
+        jump[1:] |= dz_v
+        jump[:-1] |= dz_v
+        jump[:, 1:] |= dz_h
+        jump[:, :-1] |= dz_h
+        core = above & ~jump
+        labels, n = ndimage.label(core, structure=np.ones((3, 3), bool))
+        if n == 0:
+            return []
+        min_cells = max(1, cfg.min_area // (s * s))
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        hmin = np.full(n + 1, np.inf)
+        np.minimum.at(hmin, labels[core], h[core])
+        grounded = hmin <= cfg.max_base_height
+        grounded[0] = False
+        labels = _attach_floating(labels, grounded, cloud, plane, cfg.attach_distance)
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        keep = np.flatnonzero((sizes >= min_cells) & grounded)
+        if len(keep) == 0:
+            return []
+        # full resolution, inside each component's box: upsample the grid label, grow into
+        # above-plane or depthless pixels nearby, close, fill holes
+        H, W = frame.shape
+        k = max(3, 2 * cfg.close_px + 1)
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        grow = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * s + 1, 2 * s + 1))
+        K = frame.intrinsics
+        boxes = ndimage.find_objects(labels)
+        pad = 2 * s + k
+        segments: list[Segment] = []
+        for lab in keep:
+            sl = boxes[lab - 1]
+            v0, v1 = max(sl[0].start * s - pad, 0), min(sl[0].stop * s + pad, H)
+            u0, u1 = max(sl[1].start * s - pad, 0), min(sl[1].stop * s + pad, W)
+            g = labels[v0 // s : -(-v1 // s), u0 // s : -(-u1 // s)] == lab
+            m0 = np.repeat(np.repeat(g, s, axis=0), s, axis=1)
+            m0 = m0[v0 - (v0 // s) * s :, u0 - (u0 // s) * s :][: v1 - v0, : u1 - u0]
+            z_c = frame.depth[v0:v1, u0:u1]
+            vv, uu = np.mgrid[v0:v1, u0:u1]
+            hf = plane.height(K.backproject(uu, vv, z_c))
+            candidate = ~np.isfinite(hf) | ((hf > cfg.min_height * 0.5) & (hf < cfg.max_height))
+            grown = cv2.dilate(m0.astype(np.uint8), grow).astype(bool) & candidate
+            crop = cv2.morphologyEx(grown.astype(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
+            crop = ndimage.binary_fill_holes(crop)
+            pieces, npieces = ndimage.label(crop)  # keep the piece holding the seed
+            if npieces > 1:
+                counts = np.bincount(pieces[m0], minlength=npieces + 1)
+                counts[0] = 0
+                crop = pieces == int(np.argmax(counts))
+            valid = np.isfinite(z_c) & crop
+            if valid.sum() < cfg.min_area * 0.25:
+                continue
+            score = float(np.clip((hf[valid] > cfg.min_height).mean(), 0.0, 1.0))
+            mask = np.zeros((H, W), bool)
+            mask[v0:v1, u0:u1] = crop
+            segments.append(Segment(mask, score, "object", plane=plane))
+        segments.sort(key=lambda sg: -sg.area)
+        return segments

@@ -1,0 +1,62 @@
+"""MuJoCo simulation of DORA: scene building, camera rendering with noise and ground truth,
+the simulated robot, and (in :mod:`mobigrasp.sim.rg6`, :mod:`mobigrasp.sim.physics`) the RG6
+gripper and contact settings.
+
+MuJoCo is imported by this package; keep ``mobigrasp.sim`` out of light-weight modules.
+"""
+
+from mobigrasp.sim.base_control import DiffDriveLimiter, GoToPoseGains, go_to_pose_command
+from mobigrasp.sim.camera import (
+    CAMERA_MODES,
+    CameraConfig,
+    CameraIntrinsics,
+    DepthNoiseConfig,
+    apply_depth_noise,
+    camera_mode,
+    intrinsics_for_mode,
+    look_at,
+)
+from mobigrasp.sim.convex import ConvexConfig, convex_parts
+from mobigrasp.sim.dora import ArmGains, add_dora
+from mobigrasp.sim.objects import add_object_body, place_on_table, resting_pose
+from mobigrasp.sim.render import SimFrame
+from mobigrasp.sim.robot import SimRobot
+from mobigrasp.sim.scene import (
+    SceneConfig,
+    TableConfig,
+    build_spec,
+    load_scene_config,
+    resolve_objects,
+)
+from mobigrasp.sim.tags import tag36h11_image
+from mobigrasp.sim.world import SimWorld
+
+__all__ = [
+    "CAMERA_MODES",
+    "ArmGains",
+    "CameraConfig",
+    "CameraIntrinsics",
+    "ConvexConfig",
+    "DepthNoiseConfig",
+    "DiffDriveLimiter",
+    "GoToPoseGains",
+    "SceneConfig",
+    "SimFrame",
+    "SimRobot",
+    "SimWorld",
+    "TableConfig",
+    "add_dora",
+    "add_object_body",
+    "apply_depth_noise",
+    "build_spec",
+    "camera_mode",
+    "convex_parts",
+    "go_to_pose_command",
+    "intrinsics_for_mode",
+    "load_scene_config",
+    "look_at",
+    "place_on_table",
+    "resolve_objects",
+    "resting_pose",
+    "tag36h11_image",
+]

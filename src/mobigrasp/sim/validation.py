@@ -1,0 +1,460 @@
+"""Physics validation of stored grasps: a floating RG6 grasps, lifts and shakes the object.
+
+Each trial (see docs/simulation.md, "RG6 gripper and contact settings"):
+
+1. the object rests on a pedestal under gravity (:mod:`mobigrasp.sim.grasp_scene`); the hand
+   starts ``pregrasp_distance`` behind the grasp along its approach, open to the grasp's width
+   plus ``clearance``;
+2. it approaches along the grasp's x, closes with the grip force, lifts the object off the
+   pedestal (whose contacts then go away), and shakes it: along and about each axis of the grasp
+   frame in turn, a windowed sine of ``shake_amplitude`` / ``shake_angle``;
+3. success: at the end both pads still touch the object.
+
+Trials after the first perturb the object's pose (the hand aims at the nominal pose while the
+object sits up to ``position_noise`` / ``angle_noise`` away) and its friction (times
+``1 +- friction_noise``), drawn from ``np.random.default_rng((seed, grasp, trial))``, so results
+do not depend on the order or the parallelism of the runs.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from mobigrasp.config import bounds
+from mobigrasp.errors import ConfigError, GraspError, SimulationError
+from mobigrasp.grasping.grasp_set import GraspSet
+from mobigrasp.grasping.gripper import ParallelJawGripper, get_gripper
+from mobigrasp.objects.model import ObjectModel
+from mobigrasp.parallel import Backend, run_jobs
+from mobigrasp.sim.grasp_scene import GraspScene, build_grasp_scene
+from mobigrasp.sim.physics import ContactSettings
+from mobigrasp.sim.rg6 import set_opening
+
+__all__ = [
+    "TrialRecord",
+    "ValidationConfig",
+    "ValidationResult",
+    "friction_capacity",
+    "validate_grasps",
+    "validate_many",
+]
+
+GRAVITY = 9.81
+SHAKE_AXES = ("x", "y", "z", "rot x", "rot y", "rot z")
+
+
+@dataclass(frozen=True)
+class ValidationConfig:
+    """Settings of physics grasp validation (lengths [m], angles [rad], times [s]).
+
+    Attributes:
+        trials: trials per grasp; the first is unperturbed.
+        position_noise, angle_noise: largest object pose error per axis / about a random axis.
+        friction_noise: relative friction change, uniform in ``[-f, f]``.
+        grip_force: grip force [N] (within the gripper's range).
+        clearance: extra opening beyond the grasp width before closing (clipped to the stroke).
+        pregrasp_distance: start of the approach behind the grasp along -x.
+        approach_speed: [m/s] along the approach.
+        close_time, lift_time, hold_time: durations of closing, lifting and the final hold.
+        lift_height: how far the object is lifted off the pedestal.
+        shake_amplitude, shake_angle: translation and rotation amplitude of the shake.
+        shake_frequency: [Hz] of the shake's sine.
+        shake_duration: total shake time, split over the six axes and rounded to whole cycles
+            of ``shake_frequency`` per axis, at least one (0: no shake).
+        gripper: gripper name (only linkage grippers are simulated: ``rg6``).
+        skip_infeasible: report objects heavier than the friction capacity without simulating.
+        contact: solver and contact settings.
+    """
+
+    trials: int = field(default=5, metadata=bounds(1, 1000))
+    position_noise: float = field(default=0.003, metadata=bounds(0.0, 0.05))
+    angle_noise: float = field(default=float(np.deg2rad(3.0)), metadata=bounds(0.0, 0.5))
+    friction_noise: float = field(default=0.2, metadata=bounds(0.0, 0.9))
+    grip_force: float = field(default=120.0, metadata=bounds(1.0, 1000.0))
+    clearance: float = field(default=0.02, metadata=bounds(0.0, 0.1))
+    pregrasp_distance: float = field(default=0.06, metadata=bounds(0.0, 0.5))
+    approach_speed: float = field(default=0.3, metadata=bounds(0.01, 2.0))
+    close_time: float = field(default=0.4, metadata=bounds(0.05, 5.0))
+    lift_height: float = field(default=0.06, metadata=bounds(0.0, 0.5))
+    lift_time: float = field(default=0.3, metadata=bounds(0.05, 5.0))
+    shake_amplitude: float = field(default=0.02, metadata=bounds(0.0, 0.2))
+    shake_angle: float = field(default=0.25, metadata=bounds(0.0, 1.5))
+    shake_frequency: float = field(default=2.0, metadata=bounds(0.1, 20.0))
+    shake_duration: float = field(default=3.0, metadata=bounds(0.0, 60.0))
+    hold_time: float = field(default=0.2, metadata=bounds(0.0, 5.0))
+    gripper: str = "rg6"
+    skip_infeasible: bool = True
+    contact: ContactSettings = field(default_factory=ContactSettings)
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One trial of one grasp.
+
+    Attributes:
+        grasp, trial: indices.
+        success: the object was held at the end.
+        reason: ``held`` or what went wrong (``missed``, ``dropped while shaking (rot x)``, ...).
+        offset: (3,) [m] object position error applied, object frame.
+        rotation: (3,) [rad] object orientation error applied (rotation vector), object frame.
+        friction_scale: factor applied to the object's friction.
+        slip: [m] how far the object moved in the hand between lift-off and the end (None when
+            it never lifted).
+        width: [m] measured opening at the end (None when the simulation went unstable).
+        sim_time: [s] simulated time of the trial.
+    """
+
+    grasp: int
+    trial: int
+    success: bool
+    reason: str
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    friction_scale: float = 1.0
+    slip: float | None = None
+    width: float | None = None
+    sim_time: float = 0.0
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """Validation of one object's grasps.
+
+    Attributes:
+        object_name, gripper: what was validated.
+        grasps: the input grasps with ``sim_success`` filled in (fraction of trials held).
+        reasons: one summary per grasp (``held 5/5``, ``wider than the stroke ...``).
+        trials: every trial's record (none for grasps that were not simulated).
+        object_reason: why the whole object could not be validated or held (None if fine).
+        wall_time: [s] spent.
+    """
+
+    object_name: str
+    gripper: str
+    grasps: GraspSet
+    reasons: tuple[str, ...]
+    trials: tuple[TrialRecord, ...]
+    object_reason: str | None
+    wall_time: float
+
+    @property
+    def sim_success(self) -> NDArray[np.float64]:
+        """(N,) success rate per grasp in [0, 1]."""
+        return self.grasps.sim_success
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-friendly summary (no per-trial records)."""
+        s = self.sim_success
+        return {
+            "object": self.object_name, "gripper": self.gripper, "grasps": len(self.grasps),
+            "trials": len(self.trials),
+            "mean_success": float(np.mean(s)) if len(s) else None,
+            "held_any": int(np.sum(s > 0)), "object_reason": self.object_reason,
+            "reasons": dict(Counter(r.reason for r in self.trials)),
+            "wall_time": round(self.wall_time, 3),
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Summary plus per-grasp success and reasons and every trial record."""
+        return {
+            **self.summary(), "sim_success": self.sim_success.tolist(),
+            "grasp_reasons": list(self.reasons), "records": [asdict(r) for r in self.trials],
+        }
+
+
+def friction_capacity(model: ObjectModel, gripper: ParallelJawGripper, force: float) -> float:
+    """[N] the largest weight two pads hold by friction alone: ``2 mu force``."""
+    return 2.0 * float(model.physical.friction[0]) * float(force)
+
+
+def _pose_to_mocap(T: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(T[:3, :3]).ravel())
+    return np.array(T[:3, 3]), q
+
+
+def _translate(T: NDArray[np.float64], d: NDArray[np.float64]) -> NDArray[np.float64]:
+    out = np.array(T)
+    out[:3, 3] += d
+    return out
+
+
+class _Trial:
+    """Runs one trial on a scene; a small state machine over the phases."""
+
+    def __init__(self, scene: GraspScene, cfg: ValidationConfig) -> None:
+        self.scene, self.cfg = scene, cfg
+        self.m = scene.model
+        self.d = mujoco.MjData(self.m)
+        self.dt = self.m.opt.timestep
+        self.t = 0.0
+
+    def _set_hand(self, T_world_flange: NDArray[np.float64]) -> None:
+        pos, quat = _pose_to_mocap(T_world_flange)
+        self.d.mocap_pos[self.scene.mocap] = pos
+        self.d.mocap_quat[self.scene.mocap] = quat
+
+    def _step(self, n: int = 1) -> None:
+        mujoco.mj_step(self.m, self.d, nstep=n)
+        self.t += n * self.dt
+
+    def _unstable(self) -> bool:
+        return bool(self.d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0) or not bool(
+            np.all(np.isfinite(self.d.qpos))
+        )
+
+    def _move(self, T_path: Any, duration: float, watch: bool = False) -> bool:
+        """Follow ``T_path(s)`` for s in (0, 1]; with ``watch`` stop early (False) on a drop."""
+        n = max(1, int(round(duration / self.dt)))
+        lost = 0
+        for i in range(1, n + 1):
+            self._set_hand(T_path(i / n))
+            self._step()
+            if watch and i % 5 == 0:
+                left, right = self.scene.pad_contacts(self.d)
+                lost = 0 if (left or right) else lost + 5
+                if lost * self.dt >= 0.1:
+                    return False
+        return True
+
+    def run(
+        self, T_world_grasp: NDArray[np.float64], width: float
+    ) -> tuple[bool, str, float | None, float | None]:
+        """(success, reason, slip [m], final width [m]) of a grasp aimed at ``T_world_grasp``."""
+        s, cfg, g = self.scene, self.cfg, self.scene.gripper
+        m, d = self.m, self.d
+        s.set_pedestal(True)
+        d.qpos[:] = s.qpos0
+        w_close = float(np.clip(width, g.min_width, g.max_width))
+        w_open = float(min(w_close + cfg.clearance, g.max_width))
+        T_flange = T_world_grasp @ g.T_grasp_flange(w_close)
+        approach = T_world_grasp[:3, 0]
+        T_pre = _translate(T_flange, -cfg.pregrasp_distance * approach)
+        pos, quat = _pose_to_mocap(T_pre)
+        d.qpos[s.hand_free_qpos : s.hand_free_qpos + 3] = pos
+        d.qpos[s.hand_free_qpos + 3 : s.hand_free_qpos + 7] = quat
+        self._set_hand(T_pre)
+        set_opening(m, d, s.names, w_open, g)
+        if s.hand_object_penetration(d) > 0.003:
+            return False, "pre-grasp pose collides", None, w_open
+        # approach
+        dist = cfg.pregrasp_distance
+        self._move(lambda u: _translate(T_pre, u * dist * approach), dist / cfg.approach_speed)
+        # close
+        d.ctrl[s.actuator] = g.min_width
+        self._step(max(1, int(round(cfg.close_time / self.dt))))
+        if self._unstable():
+            return False, "simulation unstable", None, None
+        left, right = s.pad_contacts(d)
+        width_now = float(d.actuator_length[s.actuator])
+        if not (left and right):
+            return False, "missed (fingers closed without holding)", None, width_now
+        # lift off the pedestal, then take the pedestal away
+        up = np.array([0.0, 0.0, cfg.lift_height])
+        held = self._move(lambda u: _translate(T_flange, u * up), cfg.lift_time, watch=True)
+        s.set_pedestal(False)
+        T_lift = _translate(T_flange, up)
+        if not held:
+            return False, "dropped while lifting", None, self._width()
+        T_hand_obj0 = np.linalg.inv(self._flange()) @ s.object_pose(d)
+        # shake along and about each grasp axis
+        if cfg.shake_duration > 0:
+            cycles = max(1, int(round(cfg.shake_frequency * cfg.shake_duration / 6)))
+            seg = cycles / cfg.shake_frequency  # whole cycles per axis at the set frequency
+            T_grasp_lift = _translate(T_world_grasp, up)
+            T_gf = g.T_grasp_flange(w_close)
+            for k, axis in enumerate(SHAKE_AXES):
+                def path(u: float, k: int = k) -> NDArray[np.float64]:
+                    a = np.sin(2 * np.pi * cycles * u) * np.sin(np.pi * u)
+                    delta = np.eye(4)
+                    if k < 3:
+                        delta[k, 3] = cfg.shake_amplitude * a
+                    else:
+                        delta[:3, :3] = Rotation.from_rotvec(
+                            cfg.shake_angle * a * np.eye(3)[k - 3]
+                        ).as_matrix()
+                    return T_grasp_lift @ delta @ T_gf
+
+                if not self._move(path, seg, watch=True):
+                    return False, f"dropped while shaking ({axis})", None, self._width()
+        self._move(lambda u: T_lift, cfg.hold_time)
+        if self._unstable():
+            return False, "simulation unstable", None, None
+        slip = float(np.linalg.norm(
+            (np.linalg.inv(self._flange()) @ s.object_pose(d))[:3, 3] - T_hand_obj0[:3, 3]
+        ))
+        left, right = s.pad_contacts(d)
+        if left and right:
+            return True, "held", slip, self._width()
+        if left or right:
+            return False, "slipped out (one pad left)", slip, self._width()
+        return False, "dropped", slip, self._width()
+
+    def _width(self) -> float:
+        return float(self.d.actuator_length[self.scene.actuator])
+
+    def _flange(self) -> NDArray[np.float64]:
+        b = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, self.scene.names.base)
+        T = np.eye(4)
+        T[:3, :3] = self.d.xmat[b].reshape(3, 3)
+        T[:3, 3] = self.d.xpos[b]
+        return T
+
+
+def _perturbation(
+    cfg: ValidationConfig, seed: int, grasp: int, trial: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """(offset (3,) [m], rotation vector (3,) [rad], friction scale) of one trial."""
+    if trial == 0:
+        return np.zeros(3), np.zeros(3), 1.0
+    rng = np.random.default_rng((seed, grasp, trial))
+    offset = rng.uniform(-cfg.position_noise, cfg.position_noise, 3)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    rotvec = axis * rng.uniform(-cfg.angle_noise, cfg.angle_noise)
+    scale = 1.0 + rng.uniform(-cfg.friction_noise, cfg.friction_noise)
+    return offset, rotvec, float(scale)
+
+
+def _summarise(records: Sequence[TrialRecord]) -> str:
+    n = len(records)
+    counts = Counter(r.reason for r in records)
+    return "; ".join(f"{reason} {c}/{n}" for reason, c in counts.most_common())
+
+
+def validate_grasps(
+    model: ObjectModel,
+    grasps: GraspSet,
+    config: ValidationConfig | None = None,
+    *,
+    seed: int = 0,
+) -> ValidationResult:
+    """Execute every grasp of ``grasps`` (object frame) on ``model`` in physics, ``trials`` times.
+
+    Objects the gripper cannot hold (heavier than its friction capacity, with
+    ``skip_infeasible``) and grasps wider than the stroke are reported in ``object_reason`` /
+    ``reasons`` with success 0, not raised.
+
+    Raises:
+        ConfigError: the gripper is unknown or has no MuJoCo model, or the grip force is outside
+            its range.
+        FrameMismatchError: ``grasps`` are not in the object frame.
+    """
+    cfg = config or ValidationConfig()
+    start = time.perf_counter()
+    gripper = get_gripper(cfg.gripper)
+    if gripper.link_length <= 0.0:
+        raise ConfigError(
+            f"physics validation simulates linkage grippers only (rg6); got {cfg.gripper!r}"
+        )
+    if not gripper.min_force <= cfg.grip_force <= gripper.max_force:
+        raise ConfigError(
+            f"ValidationConfig.grip_force = {cfg.grip_force} N is outside the {gripper.name} "
+            f"range [{gripper.min_force}, {gripper.max_force}] N"
+        )
+    if grasps.frame != "object":
+        from mobigrasp.errors import FrameMismatchError
+
+        raise FrameMismatchError(
+            f"grasps to validate must be in the object frame, these are in {grasps.frame!r}"
+        )
+    if grasps.gripper != gripper.name:
+        raise ConfigError(
+            f"grasps are for gripper {grasps.gripper!r}, the validation simulates "
+            f"{gripper.name!r}; set ValidationConfig.gripper"
+        )
+    n = len(grasps)
+    success = np.zeros(n)
+    reasons = [""] * n
+    records: list[TrialRecord] = []
+
+    def done(object_reason: str | None) -> ValidationResult:
+        return ValidationResult(
+            model.name, gripper.name, grasps.with_sim_success(success), tuple(reasons),
+            tuple(records), object_reason, time.perf_counter() - start,
+        )
+
+    weight = model.physical.mass * GRAVITY
+    capacity = friction_capacity(model, gripper, cfg.grip_force)
+    heavy = None
+    if weight > capacity:
+        heavy = (
+            f"too heavy: weight {weight:.1f} N exceeds the friction capacity 2 mu F = "
+            f"{capacity:.1f} N (mu {model.physical.friction[0]}, F {cfg.grip_force} N)"
+        )
+        if cfg.skip_infeasible:
+            reasons[:] = [heavy] * n
+            return done(heavy)
+    wide = grasps.widths > gripper.max_width + 1e-9
+    for i in np.nonzero(wide)[0]:
+        reasons[i] = (
+            f"wider than the stroke: {grasps.widths[i]:.3f} m > {gripper.max_width} m"
+        )
+    if np.all(wide):
+        return done(heavy or ("wider than the stroke" if n else None))
+    try:
+        scene = build_grasp_scene(model, gripper, grip_force=cfg.grip_force, contact=cfg.contact)
+    except SimulationError as e:
+        reasons[:] = [r or str(e) for r in reasons]
+        return done(str(e))
+    trial = _Trial(scene, cfg)
+    for i in np.nonzero(~wide)[0]:
+        mine = []
+        for k in range(cfg.trials):
+            offset, rotvec, scale = _perturbation(cfg, seed, int(i), k)
+            dT = np.eye(4)
+            dT[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+            dT[:3, 3] = offset
+            # the object sits at T_world_object @ dT while the hand aims at T_world_object
+            T_world_grasp = scene.T_world_object @ np.linalg.inv(dT) @ grasps.poses[i]
+            scene.set_friction_scale(scale)
+            mujoco.mj_resetData(scene.model, trial.d)
+            trial.t = 0.0
+            ok, why, slip, width = trial.run(T_world_grasp, float(grasps.widths[i]))
+            mine.append(TrialRecord(
+                int(i), k, ok, why, tuple(offset.tolist()), tuple(rotvec.tolist()),  # type: ignore[arg-type]
+                scale, slip, width, round(trial.t, 6),
+            ))
+        scene.set_friction_scale(1.0)
+        records.extend(mine)
+        success[i] = np.mean([r.success for r in mine])
+        reasons[i] = _summarise(mine)
+    return done(heavy)
+
+
+def _validate_job(
+    model: ObjectModel, grasps: GraspSet, config: ValidationConfig, seed: int
+) -> ValidationResult:
+    return validate_grasps(model, grasps, config, seed=seed)
+
+
+def validate_many(
+    items: Sequence[tuple[ObjectModel, GraspSet]],
+    config: ValidationConfig | None = None,
+    *,
+    seed: int = 0,
+    backend: Backend = "local",
+    workers: int | None = None,
+    progress: bool = True,
+) -> list[ValidationResult]:
+    """:func:`validate_grasps` over objects in parallel (``local`` processes or ``ray``).
+
+    Every object uses the same ``seed``; results come back in the order of ``items`` and do
+    not depend on the backend.
+    """
+    cfg = config or ValidationConfig()
+    for m, g in items:
+        if not isinstance(m, ObjectModel) or not isinstance(g, GraspSet):
+            raise GraspError("validate_many takes (ObjectModel, GraspSet) pairs")
+    jobs = [(m, g, cfg, seed) for m, g in items]
+    return run_jobs(_validate_job, jobs, backend=backend, workers=workers,
+                    desc="validate", progress=progress)

@@ -1,0 +1,127 @@
+"""Pose estimation: known transforms recovered on renders, the real cheezit frame, rejections."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mobigrasp.config import from_mapping
+from mobigrasp.errors import ConfigError
+from mobigrasp.objects.model import ObjectModel
+from mobigrasp.objects.primitives import cylinder
+from mobigrasp.perception import (
+    CameraIntrinsics,
+    PoseConfig,
+    RGBDFrame,
+    TabletopSegmenter,
+    estimate_pose,
+    object_cloud,
+    pose_preset,
+    score_pose,
+)
+from perception_synth import render_depth, table_scene_pose
+
+INTR = CameraIntrinsics(460.0, 460.0, 319.5, 239.5, 640, 480)
+
+
+def add_s(model: ObjectModel, T_est: np.ndarray, T_true: np.ndarray) -> float:
+    """Mean distance [m] from each true model point to the closest estimated one (ADD-S)."""
+    from scipy.spatial import cKDTree
+
+    p = np.asarray(model.points)
+    a = p @ T_true[:3, :3].T + T_true[:3, 3]
+    b = p @ T_est[:3, :3].T + T_est[:3, 3]
+    return float(cKDTree(b).query(a)[0].mean())
+
+
+def _view(model: ObjectModel, yaw: float, seed: int, noise: float = 0.001):
+    p0, n, T = table_scene_pose(model, x=0.02, y=-0.03, yaw=yaw)
+    depth = render_depth(INTR, p0, n, [(model, T)], noise=noise, seed=seed, density=150_000)
+    frame = RGBDFrame(np.zeros((480, 640, 3), np.uint8), depth, INTR)
+    seg = TabletopSegmenter().segment(frame)[0]
+    return frame, seg, object_cloud(frame, seg.mask), T
+
+
+@pytest.mark.parametrize("yaw, seed", [(0.3, 0), (2.0, 1), (-1.2, 2)])
+def test_default_recovers_a_rendered_pose(cracker: ObjectModel, yaw: float, seed: int) -> None:
+    frame, seg, pts, T_true = _view(cracker, yaw, seed)
+    est = estimate_pose(cracker, pts, plane=seg.plane, frame=frame)
+    assert est.accepted, est.reason
+    assert est.T_camera_object is not None
+    assert est.T_camera_object.parent == "camera" and est.T_camera_object.child == cracker.name
+    assert add_s(cracker, est.T_camera_object.matrix, T_true) < 0.005
+
+
+def test_thesis_preset_recovers_a_rendered_pose(cracker: ObjectModel) -> None:
+    frame, seg, pts, T_true = _view(cracker, 0.7, 3)
+    est = estimate_pose(cracker, pts, config=pose_preset("thesis"))
+    assert est.method == "thesis"
+    assert est.T_camera_object is not None
+    assert add_s(cracker, est.T_camera_object.matrix, T_true) < 0.01
+
+
+def test_symmetric_object_skips_yaw_and_is_found() -> None:
+    can = cylinder(0.035, 0.1, name="can")
+    frame, seg, pts, T_true = _view(can, 0.0, 4)
+    est = estimate_pose(can, pts, plane=seg.plane, frame=frame)
+    assert est.accepted, est.reason
+    assert add_s(can, est.T_camera_object.matrix, T_true) < 0.004
+
+
+def test_real_cheezit_points_lie_on_the_model(cheezit: RGBDFrame, cracker: ObjectModel) -> None:
+    seg = TabletopSegmenter().segment(cheezit)[0]
+    pts = object_cloud(cheezit, seg.mask)
+    est = estimate_pose(cracker, pts, plane=seg.plane, frame=cheezit)
+    assert est.accepted, est.reason
+    _, _, d = score_pose(cracker, pts, est.T_camera_object.matrix, 0.01)
+    assert np.median(d) <= 0.003
+    # the box stands on the table: its lowest model point is on the plane within 1 cm
+    low = (np.asarray(cracker.vertices) @ est.T_camera_object.matrix[:3, :3].T
+           + est.T_camera_object.translation)
+    assert abs(seg.plane.height(low).min()) < 0.01
+
+
+def test_noise_cloud_is_rejected_with_a_reason(cracker: ObjectModel) -> None:
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-0.5, -0.5, 0.5], [0.5, 0.5, 1.5], (2000, 3))
+    for preset in ("default", "thesis"):
+        est = estimate_pose(cracker, pts, config=pose_preset(preset, ransac_iterations=2000))
+        assert not est.accepted and "fitness" in est.reason
+
+
+def test_too_few_points_is_rejected(cracker: ObjectModel) -> None:
+    est = estimate_pose(cracker, np.zeros((5, 3)) + [0, 0, 1])
+    assert not est.accepted and est.T_camera_object is None and "only 5 view points" in est.reason
+
+
+def test_icp_without_correspondences_is_rejected(cracker: ObjectModel) -> None:
+    rng = np.random.default_rng(1)
+    pts = rng.normal(0, 0.002, (500, 3)) + [0.0, 0.0, 1.0]  # a blob far smaller than the box
+    cfg = pose_preset("default", icp_distance=1e-4)
+    est = estimate_pose(cracker, pts, config=cfg)
+    assert not est.accepted and "ICP found no model point" in est.reason
+
+
+def test_presets_and_config_checks() -> None:
+    thesis = pose_preset("thesis")
+    assert thesis.voxel_sizes == (0.1, 0.05, 0.025, 0.01)
+    assert thesis.max_correspondence == (0.3, 0.2, 0.07, 0.05)
+    assert thesis.ransac_iterations == 10000
+    assert np.allclose(thesis.icp_thresholds, [0.5 / 2**k for k in range(6)])
+    assert pose_preset("default").method == "default"
+    with pytest.raises(ConfigError, match="unknown pose preset"):
+        pose_preset("fast")
+    with pytest.raises(ConfigError, match="min_fitness"):
+        from_mapping(PoseConfig, {"min_fitness": 2.0})
+    with pytest.raises(ConfigError, match="equal length"):
+        PoseConfig(voxel_sizes=(0.1,), max_correspondence=(0.3, 0.2))
+
+
+def test_thesis_on_the_real_frame_is_close(cheezit: RGBDFrame, cracker: ObjectModel, shared_data: Path) -> None:
+    seg = TabletopSegmenter().segment(cheezit)[0]
+    pts = object_cloud(cheezit, seg.mask)
+    est = estimate_pose(cracker, pts, config=pose_preset("thesis"))
+    _, _, d = score_pose(cracker, pts, est.T_camera_object.matrix, 0.01)
+    assert np.median(d) < 0.006  # the thesis' recipe: about 3.5 mm here
