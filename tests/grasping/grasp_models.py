@@ -19,8 +19,13 @@ def model_from_mesh(mesh: trimesh.Trimesh, name: str, spacing: float = 0.003, se
     count = int(max(500, mesh.area / spacing**2))
     points, face = trimesh.sample.sample_surface(mesh, count, seed=seed)
     return ObjectModel(
-        name, mesh.vertices, mesh.faces, points, mesh.face_normals[face],
-        PhysicalProperties(0.2), kind="mesh",
+        name,
+        mesh.vertices,
+        mesh.faces,
+        points,
+        mesh.face_normals[face],
+        PhysicalProperties(0.2),
+        kind="mesh",
     )
 
 

@@ -7,12 +7,18 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from grasp_models import box_model, model_from_mesh
 
 from mobigrasp.errors import GraspError
-from mobigrasp.grasping import GraspConfig, generate_grasps, grasp_distances, gpd_hand, rg6
+from mobigrasp.grasping import (
+    GraspConfig,
+    generate_grasps,
+    gpd_hand,
+    grasp_distances,
+    rg6,
+    working_cloud,
+)
 from mobigrasp.grasping.gripper import ParallelJawGripper
-
-from grasp_models import box_model
 
 CFG = GraspConfig()
 CONE = math.atan(CFG.friction)
@@ -20,7 +26,8 @@ CONE = math.atan(CFG.friction)
 
 def hand_boxes(points, pose, width, gripper: ParallelJawGripper, clearance: float, margin: float):
     """Counts of model points in the finger boxes, the palm box and the pad region of one grasp,
-    every box shrunk by ``margin`` (an independent, per-grasp re-implementation)."""
+    every box shrunk by ``margin`` (an independent, per-grasp re-implementation), and of points
+    between the fingers behind the pads wider than the width plus the contact tolerance."""
     q = (points - pose[:3, 3]) @ pose[:3, :3]
     x, y, z = q.T
     opening = width + clearance
@@ -30,20 +37,31 @@ def hand_boxes(points, pose, width, gripper: ParallelJawGripper, clearance: floa
     m = margin
     in_z = np.abs(z) <= half_h - m
     finger = (
-        in_z & (x >= -d + m) & (x <= half_pad - m)
-        & (np.abs(y) >= opening / 2 + m) & (np.abs(y) <= opening / 2 + gripper.finger_thickness - m)
+        in_z
+        & (x >= -d + m)
+        & (x <= half_pad - m)
+        & (np.abs(y) >= opening / 2 + m)
+        & (np.abs(y) <= opening / 2 + gripper.finger_thickness - m)
     )
     palm = (
         (np.abs(z) <= pz / 2 - m) & (x <= -d - m) & (x >= -d - px + m) & (np.abs(y) <= py / 2 - m)
     )
     pads = (np.abs(z) <= half_h) & (np.abs(x) <= half_pad) & (np.abs(y) <= width / 2 + 0.003)
-    return int(finger.sum()), int(palm.sum()), int(pads.sum())
+    behind = (
+        (np.abs(z) <= half_h - m)
+        & (x >= -d + m)
+        & (x < -half_pad - m)
+        & (np.abs(y) > width / 2 + CFG.contact_tolerance + m)
+        & (np.abs(y) < opening / 2)
+    )
+    return int(finger.sum()), int(palm.sum()), int(pads.sum()), int(behind.sum())
 
 
 def assert_collision_free(model, grasps, gripper, cfg=CFG) -> None:
     for T, w in zip(grasps.poses, grasps.widths):
-        f, p, pads = hand_boxes(model.points, T, w, gripper, cfg.clearance, margin=0.001)
+        f, p, pads, behind = hand_boxes(model.points, T, w, gripper, cfg.clearance, margin=0.002)
         assert f == 0 and p == 0, f"hand collides: {f} finger, {p} palm points at width {w:.3f}"
+        assert behind == 0, f"the fingers touch {behind} points behind the pads first"
         assert pads >= cfg.min_points
 
 
@@ -128,8 +146,9 @@ def test_same_seed_same_grasps_other_seed_others(cylinder) -> None:
 def test_poses_are_rigid_and_widths_in_stroke(box) -> None:
     g = generate_grasps(box, gpd_hand(), GraspConfig(num_samples=80), seed=0)
     R = g.poses[:, :3, :3]
-    np.testing.assert_allclose(R.transpose(0, 2, 1) @ R, np.broadcast_to(np.eye(3), R.shape),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        R.transpose(0, 2, 1) @ R, np.broadcast_to(np.eye(3), R.shape), atol=1e-9
+    )
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-9)
     assert np.all(g.widths + CFG.clearance <= gpd_hand().max_width + 1e-9)
     assert g.gripper == "gpd" and g.frame == "object"
@@ -170,7 +189,43 @@ def test_rg6_depth_follows_the_opening() -> None:
     gr = generate_grasps(slab, rigid, cfg, seed=0)
     gr = gr.subset(np.flatnonzero(gr.widths > 0.11))
     hits = [
-        hand_boxes(slab.points, T, w, gripper, cfg.clearance, margin=0.001)[1]
+        hand_boxes(slab.points, T, w, gripper, cfg.clearance, margin=0.002)[1]
         for T, w in zip(gr.poses, gr.widths)
     ]
     assert max(hits) > 0
+
+
+def test_sparse_cloud_is_densified_from_the_mesh_or_refused(box) -> None:
+    gripper = rg6()
+    rng = np.random.default_rng(0)
+    pick = rng.choice(len(box.points), 300, replace=False)  # ~25 mm apart on this box
+    sparse = replace(box, points=box.points[pick], normals=box.normals[pick])
+    P, N = working_cloud(sparse, gripper, CFG)
+    assert len(P) > 5 * 300  # filled in from the mesh
+    outward = np.sum(N * (P - [0.0, 0.0, 0.10]), axis=1)
+    assert np.mean(outward > 0) > 0.99  # normals stay outward
+    g = generate_grasps(sparse, gripper, GraspConfig(num_samples=80), seed=0)
+    assert_collision_free(box, g, gripper)
+    no_mesh = replace(sparse, faces=np.zeros((0, 3), dtype=np.int64))
+    with pytest.raises(GraspError, match="too sparse"):
+        generate_grasps(no_mesh, gripper, seed=0)
+
+
+def test_object_wider_behind_the_pads_is_not_held_by_the_pads() -> None:
+    """An inverted cone (wider towards the top): a top-down grasp with the pads low on it would
+    touch the wider top with the fingers first; only grasps whose pads reach the widest part
+    there are kept."""
+    import trimesh
+
+    angles = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    ring = np.column_stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)])
+    pts = np.vstack([ring * [0.02, 0.02, 0], ring * [0.045, 0.045, 0] + [0, 0, 0.1]])
+    mesh = trimesh.convex.convex_hull(pts)
+    cone = model_from_mesh(mesh, "inverted_cone")
+    g = generate_grasps(cone, rg6(), GraspConfig(num_samples=120), seed=0)
+    assert len(g) > 20
+    assert_collision_free(cone, g, rg6())
+    top_down = g.approaches[:, 2] < -0.9
+    assert top_down.any()
+    # pads (10 mm half length) on the top rim: the centre within 1.5 pad lengths of the top
+    assert np.all(g.centers[top_down, 2] > 0.1 - 0.03)

@@ -73,7 +73,7 @@ def test_rows14_round_trip() -> None:
     g = _grasps("rg6")
     rows = rows14_from_grasp_set(g)
     assert rows.shape == (50, 14)
-    T, w, s = grasps_from_rows14(rows)
+    T, _, _ = grasps_from_rows14(rows)
     np.testing.assert_array_equal(T, g.poses)
     g2 = grasp_set_from_rows14(rows, "rg6")
     np.testing.assert_array_equal(g2.poses, g.poses)

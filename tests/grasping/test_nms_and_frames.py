@@ -81,8 +81,9 @@ def test_nms_keeps_best_first_and_no_close_pairs(seed: int) -> None:
 
 def test_nms_rejects_mismatched_scores() -> None:
     with pytest.raises(GraspError, match="3 poses and 2 scores"):
-        non_maximum_suppression(np.tile(np.eye(4), (3, 1, 1)), [1.0, 2.0], translation=0.1,
-                                rotation=0.1)
+        non_maximum_suppression(
+            np.tile(np.eye(4), (3, 1, 1)), [1.0, 2.0], translation=0.1, rotation=0.1
+        )
 
 
 def test_voxel_cloud_averages_points_and_normals() -> None:
@@ -121,8 +122,9 @@ def test_hand_rotations_are_gpd_frames() -> None:
     R = hand_rotations(n, a, num_closing=3, num_orientations=8)
     assert R.shape == (20, 24, 3, 3)
     flat = R.reshape(-1, 3, 3)
-    np.testing.assert_allclose(flat.transpose(0, 2, 1) @ flat, np.broadcast_to(np.eye(3), flat.shape),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        flat.transpose(0, 2, 1) @ flat, np.broadcast_to(np.eye(3), flat.shape), atol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.det(flat), 1.0)
     # hand axes are orthogonal to the normal; phi = 0 (k = 4 of 8) approaches along -normal
     np.testing.assert_allclose(np.einsum("sjk,sk->sj", R[:, :, :, 2], n), 0.0, atol=1e-12)

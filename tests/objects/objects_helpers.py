@@ -32,5 +32,5 @@ def box_arrays(x: float, y: float, z: float) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
 
     m = trimesh.creation.box(extents=(x, y, z))
-    v = np.asarray(m.vertices) + [0.0, 0.0, z / 2.0]
+    v = np.asarray(m.vertices) + np.array([0.0, 0.0, z / 2.0])
     return v, np.asarray(m.faces)

@@ -11,11 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from objects_helpers import snapshot
 
 from mobigrasp.errors import FrameMismatchError, LibraryError, UnknownObjectError
 from mobigrasp.grasping import GraspSet
-from mobigrasp.objects import ObjectLibrary, cuboid, cylinder, milk_carton
+from mobigrasp.objects import ObjectLibrary, check_name, cuboid, cylinder, milk_carton
 from mobigrasp.objects import store as store_mod
 
 
@@ -31,9 +33,14 @@ def _grasps(n: int, seed: int = 0, gripper: str = "rg6") -> GraspSet:
     return GraspSet(T, rng.uniform(0.01, 0.15, n), rng.random(n), sim, gripper, "object")
 
 
-def test_add_then_load_is_exact(tmp_path: Path) -> None:
+@pytest.mark.parametrize("make", ["carton", "cylinder", "cube"])
+def test_add_then_load_is_exact(tmp_path: Path, make: str) -> None:
     lib = ObjectLibrary(tmp_path / "lib")
-    m = milk_carton(spacing=0.005)
+    m = {
+        "carton": lambda: milk_carton(spacing=0.005),
+        "cylinder": lambda: cylinder(0.03, 0.1, name="carton", spacing=0.005, mass=0.2),
+        "cube": lambda: cuboid(0.05, 0.05, 0.05, name="carton", spacing=0.005),
+    }[make]()
     lib.add(m)
     back = lib.load("carton")
     for attr in ("vertices", "faces", "points", "normals"):
@@ -42,6 +49,7 @@ def test_add_then_load_is_exact(tmp_path: Path) -> None:
     assert back.symmetry == m.symmetry
     assert back.kind == m.kind
     assert back.provenance == m.provenance
+    np.testing.assert_array_equal(back.symmetry.rotation_set(), m.symmetry.rotation_set())
     info = lib.info("carton")
     assert info["dimensions"]["extents"] == pytest.approx(list(m.extents))
     assert info["provenance"]["surface"]["spacing"] == 0.005
@@ -76,7 +84,8 @@ def test_names_ignore_temp_and_foreign_folders(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    "bad", ["", "../escape", "a/b", "a\\b", ".hidden", "x..y", "with space", "ü", "-dash", "a" * 101]
+    "bad",
+    ["", "../escape", "a/b", "a\\b", ".hidden", "x..y", "with space", "ü", "-dash", "a" * 101],
 )
 def test_bad_names_are_refused_and_nothing_is_written(tmp_path: Path, bad: str) -> None:
     lib = ObjectLibrary(tmp_path / "lib")
@@ -85,6 +94,18 @@ def test_bad_names_are_refused_and_nothing_is_written(tmp_path: Path, bad: str) 
     assert snapshot(tmp_path) == {}
     with pytest.raises(LibraryError):
         lib.load(bad)
+
+
+@settings(max_examples=200, deadline=None)
+@given(name=st.text(min_size=0, max_size=12))
+def test_any_accepted_name_is_a_plain_folder_inside_the_root(name: str) -> None:
+    try:
+        check_name(name)
+    except LibraryError:
+        return
+    root = Path("/library/root")
+    assert (root / name).parent == root and (root / name).resolve().parent == root.resolve()
+    assert not name.startswith(".") and "/" not in name and "\\" not in name
 
 
 def test_existing_objects_need_overwrite_which_drops_their_grasps(tmp_path: Path) -> None:
@@ -230,3 +251,11 @@ def test_mesh_ply_is_read_by_trimesh(tmp_path: Path) -> None:
     np.testing.assert_array_equal(mesh.vertices, m.vertices)
     np.testing.assert_array_equal(mesh.faces, m.faces)
     assert mesh.is_watertight
+
+
+def test_a_float32_mesh_ply_from_elsewhere_is_still_read(tmp_path: Path) -> None:
+    lib = ObjectLibrary(tmp_path)
+    m = cuboid(0.05, 0.06, 0.07, name="b", spacing=0.01)
+    lib.add(m)
+    m.to_trimesh().export(str(tmp_path / "b" / "mesh.ply"))  # trimesh writes float32
+    np.testing.assert_allclose(lib.load("b").vertices, m.vertices, atol=1e-7)

@@ -20,14 +20,20 @@ from mobigrasp.objects import (
 )
 
 YCB = ("003_cracker_box", "004_sugar_box", "005_tomato_soup_can", "006_mustard_bottle")
-SDF_MASS = {"003_cracker_box": 0.411, "004_sugar_box": 0.514, "005_tomato_soup_can": 0.349,
-            "006_mustard_bottle": 0.603}
+SDF_MASS = {
+    "003_cracker_box": 0.411,
+    "004_sugar_box": 0.514,
+    "005_tomato_soup_can": 0.349,
+    "006_mustard_bottle": 0.603,
+}
 
 
 @pytest.fixture(scope="module")
 def ycb_models(shared_data: Path) -> dict[str, object]:
-    return {n: import_mesh(shared_data / "ycb" / "meshes" / f"{n}_textured.gltf",
-                           spacing=0.004) for n in YCB}
+    return {
+        n: import_mesh(shared_data / "ycb" / "meshes" / f"{n}_textured.gltf", spacing=0.004)
+        for n in YCB
+    }
 
 
 @pytest.mark.parametrize("name", YCB)
@@ -126,7 +132,7 @@ def test_sdf_lookup_and_explicit_mass(shared_data: Path, tmp_path: Path) -> None
 def test_refusals(tmp_path: Path) -> None:
     text = tmp_path / "notes.obj"
     text.write_text("this is a shopping list\nmilk\nbread\n")
-    with pytest.raises(InvalidMeshError, match="no triangle mesh|empty"):
+    with pytest.raises(InvalidMeshError, match=r"no triangle mesh|empty"):
         import_mesh(text)
     empty = tmp_path / "empty.obj"
     empty.write_text("")

@@ -83,7 +83,7 @@ def test_bad_text_files_are_refused(tmp_path: Path) -> None:
     with pytest.raises(InvalidMeshError, match="NaN"):
         ObjectLibrary(tmp_path / "lib").import_thesis("b", tmp_path)
     (tmp_path / "point_cloud_c.txt").write_text("0 0 0\n1 0 0\n0 1 0\n1 1 0\n0.5 0.5 0\n")
-    with pytest.raises(InvalidMeshError, match="flat|no volume|degenerate"):
+    with pytest.raises(InvalidMeshError, match=r"flat|no volume|degenerate"):
         ObjectLibrary(tmp_path / "lib").import_thesis("c", tmp_path)
     with pytest.raises(LibraryError, match="does not exist"):
         ObjectLibrary(tmp_path / "lib").import_thesis("d", tmp_path)

@@ -49,7 +49,12 @@ def render_depth(
 
 
 def table_scene_pose(
-    model: ObjectModel, *, x: float, y: float, yaw: float, rest: np.ndarray | None = None,
+    model: ObjectModel,
+    *,
+    x: float,
+    y: float,
+    yaw: float,
+    rest: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A camera 0.7 m above a table looking down 50 deg; returns plane point, plane normal
     (camera frame) and T_camera_object of ``model`` resting on the table at (x, y, yaw)."""

@@ -31,7 +31,9 @@ def _header(ts, stamp_ns: int, frame_id: str = "cam"):
 def _header1(ts, stamp_ns: int):
     Header = ts.types["std_msgs/msg/Header"]
     Time = ts.types["builtin_interfaces/msg/Time"]
-    return Header(seq=0, stamp=Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="cam")
+    return Header(
+        seq=0, stamp=Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="cam"
+    )
 
 
 def _messages(ts, ros1: bool, rgb, depth, stamp, encoding="bgr8", mm=False):
@@ -40,19 +42,46 @@ def _messages(ts, ros1: bool, rgb, depth, stamp, encoding="bgr8", mm=False):
     ROI = ts.types["sensor_msgs/msg/RegionOfInterest"]
     hdr = _header1(ts, stamp) if ros1 else _header(ts, stamp)
     data = rgb[:, :, ::-1] if encoding == "bgr8" else rgb
-    color = Image(header=hdr, height=48, width=64, encoding=encoding, is_bigendian=0, step=64 * 3,
-                  data=np.ascontiguousarray(data).reshape(-1))
+    color = Image(
+        header=hdr,
+        height=48,
+        width=64,
+        encoding=encoding,
+        is_bigendian=0,
+        step=64 * 3,
+        data=np.ascontiguousarray(data).reshape(-1),
+    )
     if mm:
         raw = np.nan_to_num(depth * 1000).round().astype("<u2")
-        dmsg = Image(header=hdr, height=48, width=64, encoding="16UC1", is_bigendian=0,
-                     step=64 * 2, data=raw.view(np.uint8).reshape(-1))
+        dmsg = Image(
+            header=hdr,
+            height=48,
+            width=64,
+            encoding="16UC1",
+            is_bigendian=0,
+            step=64 * 2,
+            data=raw.view(np.uint8).reshape(-1),
+        )
     else:
-        dmsg = Image(header=hdr, height=48, width=64, encoding="32FC1", is_bigendian=0,
-                     step=64 * 4, data=depth.astype("<f4").view(np.uint8).reshape(-1))
+        dmsg = Image(
+            header=hdr,
+            height=48,
+            width=64,
+            encoding="32FC1",
+            is_bigendian=0,
+            step=64 * 4,
+            data=depth.astype("<f4").view(np.uint8).reshape(-1),
+        )
     K = INTR.K.reshape(-1)
-    kw = dict(header=hdr, height=48, width=64, distortion_model="plumb_bob",
-              binning_x=0, binning_y=0,
-              roi=ROI(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
+    kw = dict(
+        header=hdr,
+        height=48,
+        width=64,
+        distortion_model="plumb_bob",
+        binning_x=0,
+        binning_y=0,
+        roi=ROI(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False),
+    )
     if ros1:
         info = Info(D=np.zeros(5), K=K, R=np.eye(3).reshape(-1), P=np.zeros(12), **kw)
     else:
@@ -66,10 +95,12 @@ def _write(path: Path, ros1: bool, frames, mm=False, topics=TOPICS) -> Path:
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     if ros1:
         from rosbags.rosbag1 import Writer
+
         writer = Writer(path)
         ser = ts.serialize_ros1
     else:
         from rosbags.rosbag2 import Writer
+
         writer = Writer(path, version=8)
         ser = ts.serialize_cdr
     with writer:
@@ -110,7 +141,9 @@ def test_bag_without_the_topics_lists_what_it_has(tmp_path: Path) -> None:
     with pytest.raises(PerceptionError) as e:
         read_bag_frames(bag)  # default ZED topic names are not in this bag
     msg = str(e.value)
-    assert "/zed2/zed_node/rgb/image_rect_color" in msg and "/cam/color" in msg and "/cam/info" in msg
+    assert (
+        "/zed2/zed_node/rgb/image_rect_color" in msg and "/cam/color" in msg and "/cam/info" in msg
+    )
 
 
 def test_missing_bag(tmp_path: Path) -> None:
@@ -129,16 +162,32 @@ def test_organized_pointcloud2_bag(tmp_path: Path) -> None:
     ros = np.stack([pts[..., 2], -pts[..., 0], -pts[..., 1]], axis=-1).astype("<f4")  # x fwd
     rec = np.zeros((48, 64), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "u1", 4)])
     rec["x"], rec["y"], rec["z"] = ros[..., 0], ros[..., 1], ros[..., 2]
-    rec["rgb"][..., 0], rec["rgb"][..., 1], rec["rgb"][..., 2] = rgb[..., 2], rgb[..., 1], rgb[..., 0]
+    rec["rgb"][..., 0], rec["rgb"][..., 1], rec["rgb"][..., 2] = (
+        rgb[..., 2],
+        rgb[..., 1],
+        rgb[..., 0],
+    )
     PF = ts.types["sensor_msgs/msg/PointField"]
     PC2 = ts.types["sensor_msgs/msg/PointCloud2"]
-    fields = [PF(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate(("x", "y", "z", "rgb"))]
+    fields = [
+        PF(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate(("x", "y", "z", "rgb"))
+    ]
     hdr = _header(ts, 10**9)
-    cloud = PC2(header=hdr, height=48, width=64, fields=fields, is_bigendian=False, point_step=16,
-                row_step=64 * 16, data=rec.view(np.uint8).reshape(-1), is_dense=False)
+    cloud = PC2(
+        header=hdr,
+        height=48,
+        width=64,
+        fields=fields,
+        is_bigendian=False,
+        point_step=16,
+        row_step=64 * 16,
+        data=rec.view(np.uint8).reshape(-1),
+        is_dense=False,
+    )
     _, _, info = _messages(ts, False, rgb, depth, 10**9)
-    topics = BagTopics(info="/zed2/info", cloud="/zed2/zed_node/point_cloud/cloud_registered",
-                       cloud_frame="ros")
+    topics = BagTopics(
+        info="/zed2/info", cloud="/zed2/zed_node/point_cloud/cloud_registered", cloud_frame="ros"
+    )
     with Writer(tmp_path / "pc", version=8) as w:
         c1 = w.add_connection(topics.cloud, "sensor_msgs/msg/PointCloud2", typestore=ts)
         c2 = w.add_connection(topics.info, "sensor_msgs/msg/CameraInfo", typestore=ts)

@@ -53,7 +53,9 @@ def test_intrinsics_json_errors(tmp_path: Path) -> None:
 
 @settings(max_examples=30, deadline=None)
 @given(
-    u=st.floats(0, 639), v=st.floats(0, 479), z=st.floats(0.1, 10.0),
+    u=st.floats(0, 639),
+    v=st.floats(0, 479),
+    z=st.floats(0.1, 10.0),
 )
 def test_project_backproject_round_trip(u: float, v: float, z: float) -> None:
     p = INTR.backproject(u, v, z)
@@ -139,7 +141,7 @@ def test_load_frame_errors(tmp_path: Path) -> None:
     with pytest.raises(PerceptionError, match="does not exist"):
         load_frame(tmp_path / "missing")
     (tmp_path / "camera.json").write_text(json.dumps(INTR.to_dict()))
-    with pytest.raises(PerceptionError, match="no color.png"):
+    with pytest.raises(PerceptionError, match=r"no color\.png"):
         load_frame(tmp_path)
 
 
@@ -151,9 +153,12 @@ def test_frame_from_sim_adapter() -> None:
 
 
 @pytest.mark.parametrize(
-    "cls, extra, module", [(RealSenseSource, "realsense", "pyrealsense2"), (ZedSource, "zed", "pyzed")]
+    "cls, extra, module",
+    [(RealSenseSource, "realsense", "pyrealsense2"), (ZedSource, "zed", "pyzed")],
 )
-def test_live_camera_without_sdk_names_the_extra(cls: type, extra: str, module: str, monkeypatch) -> None:
+def test_live_camera_without_sdk_names_the_extra(
+    cls: type, extra: str, module: str, monkeypatch
+) -> None:
     import sys
 
     monkeypatch.setitem(sys.modules, module, None)  # None in sys.modules: import fails

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from perception_synth import render_depth, table_scene_pose
 from scipy.spatial import cKDTree
 
 from mobigrasp.config import from_mapping
@@ -23,8 +24,6 @@ from mobigrasp.perception import (
     fit_support_plane,
     object_cloud,
 )
-
-from perception_synth import render_depth, table_scene_pose
 
 INTR = CameraIntrinsics(460.0, 460.0, 319.5, 239.5, 640, 480)
 
@@ -100,7 +99,9 @@ def test_empty_table_gives_no_segment() -> None:
     p0 = np.array([0.0, 0.0, 0.9])
     n = np.array([0.0, -0.64, -0.77])
     depth = render_depth(INTR, p0, n / np.linalg.norm(n), [], noise=0.002)
-    assert TabletopSegmenter().segment(RGBDFrame(np.zeros((480, 640, 3), np.uint8), depth, INTR)) == []
+    assert (
+        TabletopSegmenter().segment(RGBDFrame(np.zeros((480, 640, 3), np.uint8), depth, INTR)) == []
+    )
 
 
 @pytest.mark.parametrize("fill", [np.nan, 0.0])
@@ -130,8 +131,14 @@ def test_choose_target_by_name_index_and_prompt(tmp_path: Path) -> None:
     with pytest.raises(PerceptionError, match="2 detections and no target"):
         choose_target(segs)
     said: list[str] = []
-    k = choose_target(segs, interactive=True, frame=frame, overlay_path=tmp_path / "o.png",
-                      ask=lambda prompt: "1", out=said.append)
+    k = choose_target(
+        segs,
+        interactive=True,
+        frame=frame,
+        overlay_path=tmp_path / "o.png",
+        ask=lambda prompt: "1",
+        out=said.append,
+    )
     assert k == 1 and (tmp_path / "o.png").exists() and any("[1] unknown" in s for s in said)
     with pytest.raises(PerceptionError, match="no object was detected"):
         choose_target([])
@@ -140,5 +147,5 @@ def test_choose_target_by_name_index_and_prompt(tmp_path: Path) -> None:
 def test_overlay_draws_masks() -> None:
     frame, *_ = _synthetic()
     seg = Segment(np.zeros((480, 640), bool), 1.0)
-    img = draw_overlay(frame, TabletopSegmenter().segment(frame) + [seg])
+    img = draw_overlay(frame, [*TabletopSegmenter().segment(frame), seg])
     assert img.shape == (480, 640, 3) and not np.array_equal(img, frame.rgb)

@@ -20,8 +20,9 @@ from mobigrasp.planning import (
 
 
 def _top_grasp(x: float = 0.85, y: float = 0.1) -> np.ndarray:
-    return grasp_frame(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]),
-                       np.array([x, y, TABLE_TOP + 0.10]))
+    return grasp_frame(
+        np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]), np.array([x, y, TABLE_TOP + 0.10])
+    )
 
 
 def test_line_poses_are_evenly_spaced_and_keep_rotations() -> None:
@@ -56,9 +57,12 @@ def test_grasp_path_reaches_grasp_and_tcp_moves_with_the_width(model) -> None:
     # closing does not move the flange: lift starts where the approach ended
     np.testing.assert_allclose(path.lift[0], path.approach[-1], atol=1e-9)
     lifted = model.grasp_frames(path.lift[-1], 0.05)
-    closed_centre = G[:3, 3] + (model.gripper.tcp_depth(0.05) - model.gripper.tcp_depth(0.08)) \
-        * G[:3, 0]
-    np.testing.assert_allclose(lifted[:3, 3], closed_centre + [0, 0, cfg.lift_height], atol=1e-9)
+    closed_centre = (
+        G[:3, 3] + (model.gripper.tcp_depth(0.05) - model.gripper.tcp_depth(0.08)) * G[:3, 0]
+    )
+    np.testing.assert_allclose(
+        lifted[:3, 3], closed_centre + np.array([0, 0, cfg.lift_height]), atol=1e-9
+    )
     for seg in path.segments.values():
         assert np.abs(np.diff(seg, axis=0)).max() <= cfg.max_joint_step
     assert path.joint_travel > 0
@@ -66,13 +70,14 @@ def test_grasp_path_reaches_grasp_and_tcp_moves_with_the_width(model) -> None:
 
 def test_follow_line_refuses_a_branch_flip(model) -> None:
     # a line straight through the base axis must flip the shoulder
-    A = grasp_frame(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]),
-                    np.array([0.5, 0.3, 1.0]))
+    A = grasp_frame(
+        np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]), np.array([0.5, 0.3, 1.0])
+    )
     B = A.copy()
     B[:3, 3] = [-0.2, -0.3, 1.0]
     flange = model.flange_targets(line_poses(A, B, 0.01, 0.05), 0.05)
     q0 = model.kin.ik_closest(flange[0], Q_READY)
-    with pytest.raises(PlanningError, match="branch flip|leaves the straight line|unreachable"):
+    with pytest.raises(PlanningError, match=r"branch flip|leaves the straight line|unreachable"):
         follow_line(model, flange, q0, CartesianConfig())
 
 
@@ -82,13 +87,14 @@ def test_unreachable_grasp_is_refused_with_reason(model) -> None:
         plan_grasp_path(model, G, 0.08, 0.05, Q_READY)
 
 
-def _fd_check(traj: JointTrajectory, kin, tol: float = 1.02) -> None:
+def _fd_check(traj: JointTrajectory, kin) -> None:
     qd, qdd = traj.limit_ratios(kin)
     assert qd <= 1.0 + 1e-9 and qdd <= 1.0 + 1e-9, (qd, qdd)
-    # the samples agree with their own derivatives (finite differences, sample-rate tolerance)
+    # the waypoints' own speeds (what a robot driver checks) keep the limits too, and the
+    # samples agree with their derivatives (finite differences, sample-rate tolerance)
     dt = np.diff(traj.times)
     v_fd = np.diff(traj.q, axis=0) / dt[:, None]
-    assert np.max(np.abs(v_fd) / kin.qd_max) <= tol
+    assert np.max(np.abs(v_fd) / kin.qd_max) <= 1.0 + 1e-9
     np.testing.assert_allclose(v_fd, (traj.qd[1:] + traj.qd[:-1]) / 2, atol=0.02)
 
 
@@ -120,7 +126,9 @@ def test_path_timing_within_limits_and_on_the_path(model) -> None:
         line = model.grasp_frames(seg, 0.08)[:, :3, 3]
         d = np.linalg.norm(T[:, None, :3, 3] - line[None], axis=-1).min(axis=1)
         assert d.max() < 0.01
-    full = concatenate([time_joint_move(kin, Q_READY, path.q_pregrasp), time_path(kin, path.approach)])
+    full = concatenate(
+        [time_joint_move(kin, Q_READY, path.q_pregrasp), time_path(kin, path.approach)]
+    )
     assert np.all(np.diff(full.times) > 0)
     _fd_check(full, kin)
 
@@ -130,7 +138,9 @@ def test_timing_with_higher_acceleration_is_faster(model) -> None:
 
     fast = dora_planning_model(qdd_max=10.0)
     path = plan_grasp_path(model, _top_grasp(), 0.08, 0.05, Q_READY)
-    assert time_path(fast.kin, path.approach).duration < time_path(model.kin, path.approach).duration
+    assert (
+        time_path(fast.kin, path.approach).duration < time_path(model.kin, path.approach).duration
+    )
 
 
 def test_concatenate_refuses_gaps(model) -> None:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import hypothesis.strategies as st
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis.extra.numpy import arrays
 
 from mobigrasp.errors import PlanningError
 from mobigrasp.planning import ur10_kinematics, wrap_to_pi
@@ -143,3 +146,21 @@ def test_bad_input_refused() -> None:
         KIN.fk(np.zeros(5))
     with pytest.raises(PlanningError):
         KIN.ik(np.eye(3))
+
+
+@settings(max_examples=150, deadline=None)
+@example(np.array([0.0, 0.0, 0.0, -1.125, 0.0, 0.0]))  # stretched elbow, wrist singular
+@example(np.array([1e-5, 1e-5, 0.0, 1e-5, 1e-5, 1e-5]))  # ... and nearly so
+@example(np.array([-1e-5, -1e-5, 0.0, -1e-5, -1e-5, -1e-5]))
+@given(
+    arrays(np.float64, 6, elements=st.floats(-np.pi, np.pi, allow_nan=False)),
+)
+def test_ik_round_trip_property(q: np.ndarray) -> None:
+    T = KIN.fk(q)
+    sols = KIN.ik(T, q_seed=q, all_wraps=False)
+    assert len(sols) >= 1
+    assert np.abs(KIN.fk(sols) - T).max() < 1e-9
+    # the nearest solution is the configuration itself (up to wraps), except at the elbow and
+    # wrist singularities, where q3 (stretched arm) or q4/q6 (q5 = 0) are ill-conditioned
+    if abs(np.sin(q[2])) > 1e-3 and abs(np.sin(q[4])) > 1e-3:
+        assert np.abs(wrap_to_pi(sols[0] - q)).max() < 1e-6

@@ -67,13 +67,14 @@ def test_ready_pose_within_limits() -> None:
     dora = DoraSpec()
     dora.arm.check_joints(dora.q_ready)
     T = ur10_fk(dora.q_ready)
-    np.testing.assert_allclose(T[:3, 3], [0.25, 0.0, 0.65], atol=2e-3)
+    np.testing.assert_allclose(T[:3, 3], [0.3, 0.0, 0.55], atol=2e-3)
     np.testing.assert_allclose(T[:3, 2], [0, 0, -1], atol=2e-3)
 
 
 def test_robot_state_checks_shapes_and_gives_base_pose() -> None:
-    st = RobotState(0.0, np.array([1.0, 2.0]), np.pi / 2, (0.0, 0.0), np.zeros(6), np.zeros(6),
-                    0.1, False)
+    st = RobotState(
+        0.0, np.array([1.0, 2.0]), np.pi / 2, (0.0, 0.0), np.zeros(6), np.zeros(6), 0.1, False
+    )
     np.testing.assert_allclose(st.T_world_base.transform_points([1.0, 0, 0]), [1.0, 3.0, 0.0])
     assert not st.q.flags.writeable
     with pytest.raises(ValueError, match="q"):

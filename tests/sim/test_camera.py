@@ -49,7 +49,7 @@ def test_projection_follows_opencv_convention() -> None:
         p_cam = f.T_camera_world.transform_points(p_world)
         assert p_cam[2] > 0
         u, v = f.intrinsics.project(p_cam)[0]
-        iu, iv = int(round(u)), int(round(v))
+        iu, iv = round(u), round(v)
         assert f.instance_ids[iv, iu] == f.labels.index("cube") + 1
         assert f.depth_true[iv, iu] == pytest.approx(p_cam[2], abs=3e-3)
         ys, xs = np.nonzero(f.mask("cube"))
@@ -62,8 +62,13 @@ def test_projection_follows_opencv_convention() -> None:
 def test_depth_noise_matches_the_stereo_model() -> None:
     """Table top seen straight from above at z = 2 m: std of the noise = z^2 sigma_d / (f b)."""
     noise = DepthNoiseConfig(sigma_disparity_px=0.3, baseline=0.12)
-    cam = CameraConfig(mode="672x376", position=(0.0, 0.0, 2.75), target=(0.0, 0.0, 0.0),
-                       up=(0.0, 1.0, 0.0), noise=noise)
+    cam = CameraConfig(
+        mode="672x376",
+        position=(0.0, 0.0, 2.75),
+        target=(0.0, 0.0, 0.0),
+        up=(0.0, 1.0, 0.0),
+        noise=noise,
+    )
     cfg = SceneConfig(objects=(), robot=False, camera=cam, table=TableConfig(size=(3.0, 2.0)))
     with SimWorld(cfg) as w:
         f = w.render()

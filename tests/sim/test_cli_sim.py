@@ -12,8 +12,23 @@ def test_sim_show_writes_images(tmp_path, capsys) -> None:
     scene = tmp_path / "scene.toml"
     scene.write_text('objects = ["box"]\n')
     out = tmp_path / "out"
-    assert main(["sim", "show", "--scene", str(scene), "--seed", "3", "--mode", "672x376",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "show",
+                "--scene",
+                str(scene),
+                "--seed",
+                "3",
+                "--mode",
+                "672x376",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     for name in ("rgb", "depth", "masks", "scene"):
         path = out / f"{name}.png"

@@ -6,10 +6,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mobigrasp.errors import ConfigError, SimulationError
 from mobigrasp.grasping.gripper import gpd_hand, rg6
-from mobigrasp.sim.physics import set_object_contact
+from mobigrasp.sim.physics import ContactSettings, set_object_contact
 from mobigrasp.sim.rg6 import (
     RG6Names,
     add_rg6,
@@ -25,6 +27,10 @@ from mobigrasp.sim.rg6 import (
 def _settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> None:
     for _ in range(int(seconds / model.opt.timestep)):
         mujoco.mj_step(model, data)
+
+
+_SPEC, _NAMES = rg6_spec(free=False)
+_FIXED = (_SPEC.compile(), _NAMES)
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +69,17 @@ def test_set_opening_is_consistent_with_the_loops(fixed_rg6) -> None:
         set_opening(model, data, names, width)
         assert gripper_width(model, data, names) == pytest.approx(width, abs=1e-9)
         assert np.abs(data.efc_pos[: data.ne]).max() < 1e-9  # loops closed exactly
+
+
+@settings(max_examples=40, deadline=None)
+@given(width=st.floats(0.0, 0.16))
+def test_kinematics_equal_the_width_curve_anywhere_in_the_stroke(width: float) -> None:
+    model, names = _FIXED
+    data = mujoco.MjData(model)
+    set_opening(model, data, names, width)
+    pads = pad_positions(model, data, names)
+    assert pads[0, 0] - pads[1, 0] == pytest.approx(width, abs=1e-9)
+    assert -pads.mean(axis=0)[2] == pytest.approx(float(rg6().tcp_depth(width)), abs=1e-9)
 
 
 @pytest.mark.parametrize("command", [-0.05, 0.3])
@@ -110,7 +127,7 @@ def test_grip_force_is_limited(force: float) -> None:
 
 def test_grip_force_outside_the_rg6_range_is_refused(fixed_rg6) -> None:
     model, names = fixed_rg6
-    with pytest.raises(ConfigError, match="25.0, 120.0"):
+    with pytest.raises(ConfigError, match=r"\[25.0, 120.0\]"):
         set_grip_force(model, names, 200.0)
     with pytest.raises(ConfigError):
         rg6_spec(grip_force=10.0)
@@ -134,8 +151,9 @@ def test_attaches_to_a_parent_with_a_prefix_and_twice() -> None:
     model = spec.compile()
     assert model.nu == 2 and model.neq == 6
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, a.names.base) >= 0
-    assert model.body_parentid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, a.names.base)] \
-        == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "wrist")
+    assert model.body_parentid[
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, a.names.base)
+    ] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "wrist")
     with pytest.raises(SimulationError, match="c/width"):
         set_grip_force(model, RG6Names.with_prefix("c/"), 50.0)
     assert b.names.pad_geoms == ("b/left_pad", "b/right_pad")
@@ -154,3 +172,15 @@ def test_free_gripper_floats_under_gravity_compensation() -> None:
     _settle(model, data, 0.5)
     assert np.linalg.norm(data.qpos[:3]) < 1e-3  # did not fall
     assert gripper_width(model, data, names) == pytest.approx(0.1, abs=1e-3)
+
+
+def test_contact_settings_reach_the_model() -> None:
+    mj = mujoco
+    spec, names = rg6_spec(contact=ContactSettings(cone="pyramidal", timestep=0.001, condim=6))
+    model = spec.compile()
+    assert model.opt.cone == mj.mjtCone.mjCONE_PYRAMIDAL and model.opt.timestep == 0.001
+    pad = mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, names.pad_geoms[0])
+    assert model.geom_condim[pad] == 6
+    model = rg6_spec()[0].compile()
+    assert model.opt.cone == mj.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == 10.0
+    assert model.opt.integrator == mj.mjtIntegrator.mjINT_IMPLICITFAST

@@ -103,7 +103,22 @@ def test_concave_object_sits_on_its_parts(tmp_path, monkeypatch) -> None:
     model = model_from_mesh("ring", ring, kind="mesh", mass=0.2)
     cfg = SceneConfig(objects=(), robot=False, resting="upright")
     with SimWorld(cfg, [model]) as w:
-        ngeoms = sum(1 for i in range(w.model.ngeom) if w.model.geom(i).name.startswith("ring/collision"))
+        ngeoms = sum(
+            1 for i in range(w.model.ngeom) if w.model.geom(i).name.startswith("ring/collision")
+        )
         assert ngeoms >= 3
         v = w.T_world_object("ring").transform_points(model.vertices)
         assert v[:, 2].min() == pytest.approx(0.75, abs=3e-3)
+
+
+def test_objects_resolve_from_a_library_then_the_primitives(tmp_path) -> None:
+    from mobigrasp.errors import UnknownObjectError
+    from mobigrasp.objects.library import ObjectLibrary
+
+    lib = ObjectLibrary(tmp_path / "lib")
+    lib.add(cuboid(0.05, 0.04, 0.03, name="brick", mass=0.1))
+    models = resolve_objects(["brick", "bottle"], tmp_path / "lib")
+    assert [m.name for m in models] == ["brick", "bottle"]
+    np.testing.assert_allclose(models[0].extents, [0.05, 0.04, 0.03], atol=1e-9)
+    with pytest.raises(UnknownObjectError, match="mug"):
+        resolve_objects(["mug"], tmp_path / "lib")

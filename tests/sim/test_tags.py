@@ -32,8 +32,10 @@ def test_rendered_tags_are_found_at_their_poses() -> None:
         K = f.intrinsics
         det = pupil_apriltags.Detector(families="tag36h11")
         found = det.detect(
-            cv2.cvtColor(f.rgb, cv2.COLOR_RGB2GRAY), estimate_tag_pose=True,
-            camera_params=(K.fx, K.fy, K.cx, K.cy), tag_size=w.dora.tag_size,
+            cv2.cvtColor(f.rgb, cv2.COLOR_RGB2GRAY),
+            estimate_tag_pose=True,
+            camera_params=(K.fx, K.fy, K.cx, K.cy),
+            tag_size=w.dora.tag_size,
         )
     assert len(found) >= 2
     assert T_cb_is_set(f)

@@ -20,9 +20,16 @@ from mobigrasp.sim.validation import (
 
 # short but complete trials: every phase runs, the shake visits all six axes (one 5 Hz cycle
 # each, peak accelerations about 0.5 g and 60 rad/s^2)
-FAST = ValidationConfig(trials=2, shake_duration=1.2, shake_frequency=5.0,
-                        shake_amplitude=0.004, shake_angle=0.05, close_time=0.3,
-                        lift_time=0.2, hold_time=0.1)
+FAST = ValidationConfig(
+    trials=2,
+    shake_duration=1.2,
+    shake_frequency=5.0,
+    shake_amplitude=0.004,
+    shake_angle=0.05,
+    close_time=0.3,
+    lift_time=0.2,
+    hold_time=0.1,
+)
 
 
 def side_grasp(z: float, y: float = 0.0) -> np.ndarray:
@@ -57,6 +64,9 @@ def test_cylinder_grasped_at_its_middle_is_held_through_the_shake(can) -> None:
     assert all(r.slip < 0.01 for r in result.trials)
     assert result.grasps.sim_success.tolist() == [1.0, 1.0]
     assert result.object_reason is None
+    # every phase ran to its end: approach 0.2 s, close, lift, six 0.2 s shakes, hold
+    expected = 0.06 / 0.3 + 0.3 + 0.2 + 6 * 0.2 + 0.1
+    assert all(r.sim_time == pytest.approx(expected, abs=0.005) for r in result.trials)
 
 
 def test_grasp_at_empty_air_fails(can) -> None:
@@ -78,7 +88,7 @@ def test_too_heavy_object_is_reported_without_simulating() -> None:
     brick = cylinder(0.03, 0.12, mass=30.0, name="lead")
     grasps = GraspSet(side_grasp(0.06)[None], [0.06], [1.0])
     cfg = dataclasses.replace(FAST, grip_force=100.0)
-    assert brick.physical.mass * 9.81 > friction_capacity(brick, None, 100.0)  # type: ignore[arg-type]
+    assert brick.physical.mass * 9.81 > friction_capacity(brick, 100.0)
     result = validate_grasps(brick, grasps, cfg)
     assert result.object_reason is not None and result.object_reason.startswith("too heavy")
     assert "160.0 N" in result.object_reason  # 2 * 0.8 * 100 N
@@ -105,6 +115,8 @@ def test_wider_than_the_stroke_is_reported() -> None:
     assert result.sim_success[0] == 0.0
     assert result.sim_success[1] == 1.0
     assert {r.grasp for r in result.trials} == {1}
+    nan = validate_grasps(box, GraspSet(T[None], [np.nan], [0.5]), FAST)
+    assert nan.reasons[0].startswith("invalid width") and nan.sim_success[0] == 0.0
 
 
 def test_same_seed_same_result_other_seed_other_perturbations(can) -> None:
@@ -121,13 +133,31 @@ def test_same_seed_same_result_other_seed_other_perturbations(can) -> None:
     assert all(0.8 <= r.friction_scale <= 1.2 for r in a.trials)
 
 
+def test_start_inside_the_object_is_reported(can) -> None:
+    # aimed 6 cm past the axis with no pre-grasp distance: the palm starts inside the can
+    T = side_grasp(0.06)
+    T[:3, 3] = [0.06, 0.0, 0.06]
+    cfg = dataclasses.replace(FAST, trials=1, pregrasp_distance=0.0)
+    result = validate_grasps(can, GraspSet(T[None], [0.06], [1.0]), cfg)
+    assert result.trials[0].reason == "pre-grasp pose collides"
+    assert result.sim_success.tolist() == [0.0]
+
+
+def test_empty_grasp_set(can) -> None:
+    result = validate_grasps(can, GraspSet.empty(), FAST)
+    assert len(result.sim_success) == 0 and result.trials == () and result.object_reason is None
+
+
 def test_bad_configuration_is_refused(can) -> None:
     grasps = GraspSet(side_grasp(0.06)[None], [0.06], [1.0])
     with pytest.raises(ConfigError, match="grip_force"):
         validate_grasps(can, grasps, dataclasses.replace(FAST, grip_force=300.0))
     with pytest.raises(ConfigError, match="linkage"):
-        validate_grasps(can, dataclasses.replace(grasps, gripper="gpd"),
-                        dataclasses.replace(FAST, gripper="gpd"))
+        validate_grasps(
+            can,
+            dataclasses.replace(grasps, gripper="gpd"),
+            dataclasses.replace(FAST, gripper="gpd"),
+        )
     with pytest.raises(ConfigError, match="gripper 'gpd'"):
         validate_grasps(can, dataclasses.replace(grasps, gripper="gpd"), FAST)
     with pytest.raises(FrameMismatchError):

@@ -19,15 +19,28 @@ def library(tmp_path):
     held, air = np.eye(4), np.eye(4)
     held[:3, 3] = [0.0, 0.0, 0.06]
     air[:3, 3] = [0.0, 0.25, 0.06]
-    lib.save_grasps("can", GraspSet(np.stack([held, air]), [0.06, 0.06], [0.9, 0.1]),
-                    {"generator": "test"})
+    lib.save_grasps(
+        "can", GraspSet(np.stack([held, air]), [0.06, 0.06], [0.9, 0.1]), {"generator": "test"}
+    )
     lib.add(cylinder(0.03, 0.12, mass=0.3, name="bare"))  # no grasps stored
     return lib
 
 
 def test_validate_stores_success_and_reports_json(library, capsys) -> None:
-    argv = ["objects", "validate", "can", "--library", str(library.root), "--trials", "1",
-            "--shake", "0.6", "--backend", "serial", "--json"]
+    argv = [
+        "objects",
+        "validate",
+        "can",
+        "--library",
+        str(library.root),
+        "--trials",
+        "1",
+        "--shake",
+        "0.6",
+        "--backend",
+        "serial",
+        "--json",
+    ]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     (result,) = out["results"]
@@ -40,8 +53,20 @@ def test_validate_stores_success_and_reports_json(library, capsys) -> None:
 
 
 def test_object_without_grasps_is_reported_not_crashed(library, capsys) -> None:
-    argv = ["objects", "validate", "--library", str(library.root), "--trials", "1",
-            "--shake", "0", "--max-grasps", "1", "--backend", "serial"]
+    argv = [
+        "objects",
+        "validate",
+        "--library",
+        str(library.root),
+        "--trials",
+        "1",
+        "--shake",
+        "0",
+        "--max-grasps",
+        "1",
+        "--backend",
+        "serial",
+    ]
     assert main(argv) == 1  # one object failed
     text = capsys.readouterr().out
     assert "bare: error:" in text and "no grasps" in text

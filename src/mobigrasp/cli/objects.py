@@ -8,6 +8,7 @@ runs in parallel over objects (``--backend local|ray|serial``).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -47,6 +48,13 @@ def _grasp_args(p: argparse.ArgumentParser) -> None:
         default="local",
         choices=("local", "ray", "serial"),
         help="run over objects in a local process pool, on Ray, or serially",
+    )
+    p.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="TOML",
+        help="GraspConfig keys, at the top level or in a [grasping] table",
     )
 
 
@@ -134,8 +142,7 @@ def register(subparsers: Any) -> None:
     for action in sub.choices.values():
         _common(action)
     try:  # ``objects validate`` (physics validation) lives in its own module
-        import mobigrasp.cli.validate as validate
-
+        validate = importlib.import_module("mobigrasp.cli.validate")
         validate.add_parser(sub)
     except ModuleNotFoundError as e:
         if e.name != "mobigrasp.cli.validate":
@@ -283,7 +290,8 @@ def _grasps(args: argparse.Namespace) -> int:
     for n in names:
         lib.path(n)  # unknown names fail before any work starts
     _gripper(args.gripper)
-    jobs = [(str(lib.root), n, args.gripper, args.num, args.seed) for n in names]
+    cfg = _grasp_config(args.config)
+    jobs = [(str(lib.root), n, args.gripper, args.num, args.seed, cfg) for n in names]
     results = run_jobs(grasp_job, jobs, backend=args.backend, desc="grasps")
     return _report(args, lib, results, names)
 
@@ -299,8 +307,9 @@ def _build_defaults(args: argparse.Namespace) -> int:
     specs: list[tuple[str, str | None]] = [(n, None) for n in THESIS_OBJECTS]
     specs += [(n, str(ycb / "meshes" / f"{n}_textured.gltf")) for n in YCB_OBJECTS]
     root = str(lib.root)
+    cfg = _grasp_config(args.config)
     jobs = [
-        (root, n, mesh, args.gripper, args.num, args.seed, args.overwrite, not args.no_grasps)
+        (root, n, mesh, args.gripper, args.num, args.seed, args.overwrite, not args.no_grasps, cfg)
         for n, mesh in specs
     ]
     results = run_jobs(build_job, jobs, backend=args.backend, desc="objects")
@@ -324,3 +333,22 @@ def _report(
     for n, msg in errors.items():
         print(f"mobigrasp: error: {n}: {msg}", file=sys.stderr)
     return 1 if errors else 0
+
+
+def _grasp_config(path: Path | None) -> dict[str, Any] | None:
+    """The GraspConfig table of a TOML file, checked here so a bad key fails before any work."""
+    if path is None:
+        return None
+    import tomllib
+
+    from mobigrasp.config import from_mapping
+    from mobigrasp.errors import ConfigError
+    from mobigrasp.grasping import GraspConfig
+
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ConfigError(f"cannot read grasp config {path}: {e}") from e
+    table = data.get("grasping", data)
+    from_mapping(GraspConfig, table)
+    return dict(table)

@@ -70,9 +70,17 @@ def _grasp_api() -> tuple[Any, Any]:
 
 
 def grasp_job(
-    root: str, name: str, gripper_name: str, num: int | None, seed: int
+    root: str,
+    name: str,
+    gripper_name: str,
+    num: int | None,
+    seed: int,
+    config: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Generate grasps of ``gripper_name`` for library object ``name`` and store them."""
+    """Generate grasps of ``gripper_name`` for library object ``name`` and store them.
+
+    ``config`` is a GraspConfig mapping (a TOML table); ``num`` overrides its ``num_selected``.
+    """
     from mobigrasp.grasping.gripper import get_gripper
 
     try:
@@ -81,17 +89,16 @@ def grasp_job(
         gripper = get_gripper(gripper_name)
         check_fits(model, gripper)
         generate_grasps, GraspConfig = _grasp_api()
-        config = GraspConfig()
-        if num is not None and "num_selected" in {f.name for f in dataclasses.fields(config)}:
-            from mobigrasp.config import from_mapping
+        from mobigrasp.config import from_mapping
 
-            config = from_mapping(GraspConfig, dataclasses.asdict(config), num_selected=num)
-        grasps = generate_grasps(model, gripper, config, seed=seed)
+        overrides = {} if num is None else {"num_selected": num}
+        cfg_obj = from_mapping(GraspConfig, dict(config or {}), **overrides)
+        grasps = generate_grasps(model, gripper, cfg_obj, seed=seed)
         if num is not None and len(grasps) > num:
             grasps = grasps.sorted().subset(np.arange(num))
         if len(grasps) == 0:
             raise GraspError(f"no {gripper_name} grasp found for object {name!r}")
-        cfg = dataclasses.asdict(config) if dataclasses.is_dataclass(config) else {}
+        cfg = dataclasses.asdict(cfg_obj)
         lib.save_grasps(
             name,
             grasps,
@@ -116,6 +123,7 @@ def build_job(
     seed: int,
     overwrite: bool,
     with_grasps: bool,
+    config: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Build one default object (a thesis primitive, or a YCB mesh when ``mesh`` is given) and,
     unless present already, its grasps."""
@@ -129,7 +137,7 @@ def build_job(
             built = True
         out["built"] = built
         if with_grasps and (built or gripper_name not in lib.grippers(name)):
-            result = grasp_job(root, name, gripper_name, num, seed)
+            result = grasp_job(root, name, gripper_name, num, seed, config)
             if "error" in result:
                 out["error"] = result["error"]
     except MobigraspError as e:

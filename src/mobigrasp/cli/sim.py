@@ -1,6 +1,7 @@
 """``mobigrasp sim``: the MuJoCo simulation of DORA.
 
-``mobigrasp sim show [--scene FILE] [--seed N] [--mode WxH] --out DIR`` builds a scene, lets it
+``mobigrasp sim show [--scene FILE] [--seed N] [--mode WxH] [--library DIR] --out DIR`` builds
+a scene (objects from the library, or the thesis' primitives by name), lets it
 settle and writes rgb.png, depth.png (colour-mapped), masks.png (instance colours) and
 scene.png (an overview from a free camera).
 """
@@ -27,6 +28,7 @@ def register(subparsers: Any) -> None:
     show.add_argument("--seed", type=int, help="override the scene's seed")
     show.add_argument("--mode", help="ZED2 mode: 2208x1242, 1920x1080, 1280x720, 672x376")
     show.add_argument("--out", type=Path, required=True, help="output folder")
+    show.add_argument("--library", type=Path, help="object library root (default: ./objects)")
     show.add_argument("--json", action="store_true", help="print a JSON summary")
     show.set_defaults(func=_show)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
@@ -66,7 +68,7 @@ def _show(args: argparse.Namespace) -> int:
     if args.mode:
         cfg = dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, mode=args.mode))
     args.out.mkdir(parents=True, exist_ok=True)
-    with SimWorld(cfg) as world:
+    with SimWorld(cfg, library=args.library) as world:
         frame = world.render()
         overview = world.render_overview()
     files = {
@@ -80,8 +82,11 @@ def _show(args: argparse.Namespace) -> int:
     cv2.imwrite(str(files["masks"]), instance_colours(frame.instance_ids)[:, :, ::-1])
     cv2.imwrite(str(files["scene"]), overview[:, :, ::-1])
     if args.json:
-        print(json.dumps({k: str(v) for k, v in files.items()} | {"mode": frame.mode,
-                                                                    "labels": frame.labels}))
+        print(
+            json.dumps(
+                {k: str(v) for k, v in files.items()} | {"mode": frame.mode, "labels": frame.labels}
+            )
+        )
     else:
         for k, v in files.items():
             print(f"wrote {v} ({k})")

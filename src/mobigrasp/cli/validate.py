@@ -24,18 +24,34 @@ def add_parser(objects_subparsers: Any) -> argparse.ArgumentParser:
         "validate", help="validate stored grasps in physics and store their success rates"
     )
     p.add_argument("names", nargs="*", metavar="NAME", help="objects (default: all)")
-    p.add_argument("--library", metavar="DIR", default=None,
-                   help="object library folder (default: $MOBIGRASP_LIBRARY or ./objects)")
+    p.add_argument(
+        "--library",
+        metavar="DIR",
+        default=None,
+        help="object library folder (default: $MOBIGRASP_LIBRARY or ./objects)",
+    )
     p.add_argument("--gripper", default="rg6", choices=("rg6",), help="gripper to simulate")
     p.add_argument("--trials", type=int, default=None, help="trials per grasp (default 5)")
     p.add_argument("--seed", type=int, default=0, help="perturbation seed")
     p.add_argument("--force", type=float, default=None, help="grip force [N] (default 120)")
-    p.add_argument("--shake", type=float, default=None,
-                   help="total shake duration [s] (default 3; 0 turns the shake off)")
-    p.add_argument("--max-grasps", type=int, default=None,
-                   help="validate only the best N stored grasps of each object")
-    p.add_argument("--backend", default="local", choices=("local", "ray", "serial"),
-                   help="run over objects in a local process pool, on Ray, or serially")
+    p.add_argument(
+        "--shake",
+        type=float,
+        default=None,
+        help="total shake duration [s] (default 3; 0 turns the shake off)",
+    )
+    p.add_argument(
+        "--max-grasps",
+        type=int,
+        default=None,
+        help="validate only the best N stored grasps of each object",
+    )
+    p.add_argument(
+        "--backend",
+        default="local",
+        choices=("local", "ray", "serial"),
+        help="run over objects in a local process pool, on Ray, or serially",
+    )
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")
     p.set_defaults(func=_run)
@@ -47,17 +63,21 @@ def _config(args: argparse.Namespace) -> Any:
     from mobigrasp.sim.validation import ValidationConfig
 
     overrides: dict[str, Any] = {"gripper": args.gripper}
-    for key, value in (("trials", args.trials), ("grip_force", args.force),
-                       ("shake_duration", args.shake)):
+    for key, value in (
+        ("trials", args.trials),
+        ("grip_force", args.force),
+        ("shake_duration", args.shake),
+    ):
         if value is not None:
             overrides[key] = value
     return from_mapping(ValidationConfig, None, **overrides)
 
 
 def validate_job(
-    root: str, name: str, config: Any, seed: int, max_grasps: int | None
+    root: str, name: str, config: Any, seed: int, max_grasps: int | None, progress: bool = False
 ) -> dict[str, Any]:
-    """Validate the stored grasps of library object ``name`` and store ``sim_success``.
+    """Validate the stored grasps of library object ``name`` and store ``sim_success``
+    (``progress``: a bar over its grasps on stderr).
 
     Returns the result's summary plus ``stored``; a MobigraspError is returned as
     ``{"name": ..., "error": ...}`` so one bad object does not hide the others.
@@ -76,12 +96,14 @@ def validate_job(
         index = np.arange(len(grasps))
         if max_grasps is not None and max_grasps < len(grasps):
             index = np.argsort(-grasps.quality, kind="stable")[:max_grasps]
-        result = validate_grasps(model, grasps.subset(index), config, seed=seed)
+        result = validate_grasps(model, grasps.subset(index), config, seed=seed, progress=progress)
         sim = np.array(grasps.sim_success, dtype=float)
         sim[index] = result.sim_success
         provenance = {k: v for k, v in meta.items() if k not in ("mobigrasp", "object", "count")}
         provenance["validation"] = {
-            "config": dataclasses.asdict(config), "seed": seed, "validated": int(len(index)),
+            "config": dataclasses.asdict(config),
+            "seed": seed,
+            "validated": len(index),
             "object_reason": result.object_reason or "",
         }
         lib.save_grasps(name, grasps.with_sim_success(sim), provenance)
@@ -103,9 +125,12 @@ def _run(args: argparse.Namespace) -> int:
     if args.max_grasps is not None and args.max_grasps < 1:
         raise LibraryError(f"--max-grasps must be at least 1, got {args.max_grasps}")
     config = _config(args)
-    jobs = [(str(lib.root), n, config, args.seed, args.max_grasps) for n in names]
-    results = run_jobs(validate_job, jobs, backend=args.backend, workers=args.workers,
-                       desc="validate")
+    # one object runs in this process: show a bar over its grasps instead of over objects
+    single = len(names) == 1
+    jobs = [(str(lib.root), n, config, args.seed, args.max_grasps, single) for n in names]
+    results = run_jobs(
+        validate_job, jobs, backend=args.backend, workers=args.workers, desc="validate"
+    )
     failed = [r for r in results if "error" in r]
     if args.json:
         print(json.dumps({"library": str(lib.root), "results": results}, indent=2))
@@ -115,9 +140,11 @@ def _run(args: argparse.Namespace) -> int:
                 print(f"{r['name']}: error: {r['error']}")
                 continue
             mean = r["mean_success"]
-            line = (f"{r['name']}: {r['grasps']} grasps, {r['trials']} trials, mean success "
-                    f"{'n/a' if mean is None else f'{mean:.2f}'}, held at least once "
-                    f"{r['held_any']}/{r['grasps']} ({r['wall_time']:.1f} s)")
+            line = (
+                f"{r['name']}: {r['grasps']} grasps, {r['trials']} trials, mean success "
+                f"{'n/a' if mean is None else f'{mean:.2f}'}, held at least once "
+                f"{r['held_any']}/{r['grasps']} ({r['wall_time']:.1f} s)"
+            )
             if r["object_reason"]:
                 line += f" -- {r['object_reason']}"
             print(line)

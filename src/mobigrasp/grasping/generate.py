@@ -10,6 +10,7 @@ best after non-maximum suppression in pose space. See docs/grasping.md.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,9 +29,30 @@ from mobigrasp.parallel import Backend, run_jobs
 __all__ = ["generate_grasps", "generate_grasps_many", "working_cloud"]
 
 
-def _max_spacing(gripper: ParallelJawGripper) -> float:
-    """[m] coarsest cloud the finger and palm box tests can trust for this gripper."""
-    return 0.75 * min(gripper.finger_thickness, gripper.pad_length, gripper.finger_height)
+def _max_gap(gripper: ParallelJawGripper) -> float:
+    """[m] the largest hole in the cloud the finger and palm box tests can trust: half the
+    smallest finger dimension, so no finger box fits through the surface between points."""
+    return 0.5 * min(gripper.finger_thickness, gripper.pad_length, gripper.finger_height)
+
+
+def _mesh(model: ObjectModel) -> Any:
+    import trimesh
+
+    return trimesh.Trimesh(np.array(model.vertices), np.array(model.faces), process=False)
+
+
+def _cloud_gap(model: ObjectModel, P: NDArray[np.float64], seed: int) -> float:
+    """[m] 95th percentile distance from the surface to the nearest cloud point: from mesh
+    samples when the model has faces, else from the cloud's own nearest-neighbour spacing."""
+    if len(P) < 2:
+        return float("inf")
+    tree = cKDTree(P)
+    if len(model.faces):
+        import trimesh
+
+        samples, _ = trimesh.sample.sample_surface(_mesh(model), 3000, seed=seed)
+        return float(np.percentile(tree.query(samples)[0], 95))
+    return float(np.percentile(tree.query(P, k=2)[0][:, 1], 95)) / 2.0
 
 
 def _densify(model: ObjectModel, spacing: float, seed: int) -> tuple[NDArray, NDArray]:
@@ -38,7 +60,7 @@ def _densify(model: ObjectModel, spacing: float, seed: int) -> tuple[NDArray, ND
     normal, so they stay outward as the model's cloud has them."""
     import trimesh
 
-    mesh = trimesh.Trimesh(np.array(model.vertices), np.array(model.faces), process=False)
+    mesh = _mesh(model)
     count = int(min(200_000, max(1000, 2.0 * mesh.area / spacing**2)))
     pts, face = trimesh.sample.sample_surface(mesh, count, seed=seed)
     nrm = np.asarray(mesh.face_normals[face], dtype=float)
@@ -52,18 +74,18 @@ def working_cloud(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The voxel-averaged cloud the hand search runs on: (M, 3) points [m], (M, 3) normals.
 
-    The model's cloud is densified from its mesh when it is too sparse for the finger boxes;
-    a sparse cloud without a mesh is refused.
+    The model's cloud is densified from its mesh when it leaves holes a finger could slip
+    through; such a cloud without a mesh is refused.
     """
     pts, nrm = np.asarray(model.points, dtype=float), np.asarray(model.normals, dtype=float)
     P, N = voxel_cloud(pts, nrm, config.voxel_size)
-    limit = _max_spacing(gripper)
-    spacing = float(np.median(cKDTree(P).query(P, k=2)[0][:, 1])) if len(P) > 1 else np.inf
-    if spacing > limit:
+    limit = _max_gap(gripper)
+    gap = _cloud_gap(model, P, seed)
+    if gap > limit:
         if len(model.faces) == 0:
             raise GraspError(
                 f"object '{model.name}': surface cloud too sparse for the {gripper.name} "
-                f"(median spacing {spacing * 1e3:.1f} mm, need at most {limit * 1e3:.1f} mm); "
+                f"(holes of {gap * 1e3:.1f} mm, at most {limit * 1e3:.1f} mm allowed); "
                 "resample the surface more densely"
             )
         extra_p, extra_n = _densify(model, min(limit, config.voxel_size) / 2.0, seed)
@@ -71,8 +93,9 @@ def working_cloud(
     return P, N
 
 
-def _explain(model: ObjectModel, gripper: ParallelJawGripper, cfg: GraspConfig,
-             ev: HandEvaluation) -> str:
+def _explain(
+    model: ObjectModel, gripper: ParallelJawGripper, cfg: GraspConfig, ev: HandEvaluation
+) -> str:
     c = ev.counts
     tried = (
         f"({c['tried']} hands tried: {c['no_points']} with under {cfg.min_points} points between "
@@ -131,7 +154,7 @@ def generate_grasps(
     per_seed = R.shape[1]
     R = R.reshape(-1, 3, 3)
     origins = np.repeat(P[seeds], per_seed, axis=0)
-    depths = cfg.depth_step * (1.0 + np.arange(cfg.num_depths))
+    depths = cfg.depth_step * (1.0 + np.arange(cfg.num_depths, dtype=np.float64))
     ev = evaluate_hands(P, N, origins, R, depths, gripper, cfg, rng)
     if ev.counts["valid"] == 0:
         raise GraspError(_explain(model, gripper, cfg, ev))
@@ -144,10 +167,19 @@ def generate_grasps(
     poses[:, :3, 3] = ev.centres[ci, di]
     poses[:, 3, 3] = 1.0
     keep = non_maximum_suppression(
-        poses, q, translation=cfg.nms_translation, rotation=cfg.nms_rotation,
+        poses,
+        q,
+        translation=cfg.nms_translation,
+        rotation=cfg.nms_rotation,
         max_keep=cfg.num_selected,
     )
-    return GraspSet(poses[keep], ev.widths[ci[keep], di[keep]], q[keep], None, gripper.name)
+    return GraspSet(
+        poses[keep],
+        ev.widths[ci[keep], di[keep]],
+        q[keep],
+        np.full(len(keep), np.nan),
+        gripper.name,
+    )
 
 
 def _generate_job(
@@ -183,6 +215,11 @@ def generate_grasps_many(
         raise GraspError(f"got {len(models)} models but {len(seed_list)} seeds; give one each")
     jobs = [(m, gripper, cfg, s) for m, s in zip(models, seed_list)]
     return run_jobs(
-        _generate_job, jobs, backend=backend, workers=workers, ray_address=ray_address,
-        desc="grasps", progress=progress,
+        _generate_job,
+        jobs,
+        backend=backend,
+        workers=workers,
+        ray_address=ray_address,
+        desc="grasps",
+        progress=progress,
     )

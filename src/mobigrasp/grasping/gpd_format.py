@@ -65,8 +65,12 @@ def to_gpd(grasps: GraspSet, gripper: ParallelJawGripper) -> GpdHands:
     depth = gripper.finger_depth(grasps.widths).reshape(-1, 1)
     bottoms = grasps.centers - R[:, :, 0] * depth
     return GpdHands(
-        bottoms, R[:, :, 0].copy(), R[:, :, 1].copy(), R[:, :, 2].copy(),
-        np.array(grasps.widths), np.array(grasps.quality),
+        bottoms,
+        R[:, :, 0].copy(),
+        R[:, :, 1].copy(),
+        R[:, :, 2].copy(),
+        np.array(grasps.widths),
+        np.array(grasps.quality),
     )
 
 
@@ -86,16 +90,16 @@ def grasps_from_gpd(
     poses[:, :3, :3] = R
     poses[:, :3, 3] = hands.bottoms + R[:, :, 0] * gripper.finger_depth(widths).reshape(-1, 1)
     poses[:, 3, 3] = 1.0
-    return GraspSet(poses, widths, np.clip(hands.scores, 0.0, 1.0), None, gripper.name, frame)
+    return GraspSet(
+        poses, widths, np.clip(hands.scores, 0.0, 1.0), _no_sim(len(R)), gripper.name, frame
+    )
 
 
 def gpd_rows_from_grasps(grasps: GraspSet, gripper: ParallelJawGripper) -> NDArray[np.float64]:
     """GPD grasp-file rows (N, 14): ``[x y z r11 r12 ... r33 width score]``, bottom position,
     rotation row-major with columns (approach, binormal, axis)."""
     h = to_gpd(grasps, gripper)
-    return np.hstack(
-        [h.bottoms, h.rotations.reshape(-1, 9), h.widths[:, None], h.scores[:, None]]
-    )
+    return np.hstack([h.bottoms, h.rotations.reshape(-1, 9), h.widths[:, None], h.scores[:, None]])
 
 
 def grasps_from_gpd_rows(
@@ -123,7 +127,7 @@ def grasp_set_from_rows14(
         poses, widths, scores = grasps_from_rows14(rows)
     except ValueError as e:
         raise GraspError(str(e)) from e
-    return GraspSet(poses, widths, np.clip(scores, 0.0, 1.0), None, gripper, frame)
+    return GraspSet(poses, widths, np.clip(scores, 0.0, 1.0), _no_sim(len(widths)), gripper, frame)
 
 
 def _check_gripper(grasps: GraspSet, gripper: ParallelJawGripper) -> None:
@@ -132,3 +136,7 @@ def _check_gripper(grasps: GraspSet, gripper: ParallelJawGripper) -> None:
             f"grasps were made for the {grasps.gripper!r} gripper, not {gripper.name!r}; "
             "convert them with the gripper they belong to"
         )
+
+
+def _no_sim(n: int) -> NDArray[np.float64]:
+    return np.full(n, np.nan)  # not validated in physics

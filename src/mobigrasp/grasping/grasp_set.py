@@ -36,7 +36,7 @@ class GraspSet:
     poses: NDArray[np.float64]
     widths: NDArray[np.float64]
     quality: NDArray[np.float64]
-    sim_success: NDArray[np.float64] = field(default=None)  # type: ignore[assignment]
+    sim_success: NDArray[np.float64] = field(default=None)  # type: ignore[assignment, arg-type]
     gripper: str = "rg6"
     frame: str = "object"
 
@@ -57,7 +57,7 @@ class GraspSet:
 
     @classmethod
     def empty(cls, gripper: str = "rg6", frame: str = "object") -> GraspSet:
-        return cls(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0), None, gripper, frame)
+        return cls(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0), np.zeros(0), gripper, frame)
 
     @property
     def centers(self) -> NDArray[np.float64]:
@@ -83,7 +83,8 @@ class GraspSet:
         )
 
     def with_sim_success(self, sim_success: ArrayLike) -> GraspSet:
-        return GraspSet(self.poses, self.widths, self.quality, sim_success, self.gripper, self.frame)
+        sim = np.asarray(sim_success, dtype=float)
+        return GraspSet(self.poses, self.widths, self.quality, sim, self.gripper, self.frame)
 
     def transformed(self, T: RigidTransform) -> GraspSet:
         """The grasps moved into ``T.parent`` by ``T`` (``T.child`` must be ``frame``)."""

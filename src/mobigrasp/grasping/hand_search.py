@@ -11,8 +11,10 @@ axis; the grasp frame of :mod:`mobigrasp.grasping.gripper`), tried at centre dep
    the stroke;
 3. collision: no point in the two finger boxes (outside the opening, ``finger_thickness`` thick,
    from the palm plane at ``-finger_depth(opening)`` to the fingertips at ``+pad_length / 2``) or
-   in the palm box (``palm_size`` behind the palm plane), each grown by ``collision_margin``.
-   The palm plane moves with the opening: the RG6's depth curve enters here;
+   in the palm box (``palm_size`` behind the palm plane), each grown by ``collision_margin``;
+   and between the fingers behind the pads the object is no wider than at the pads (else the
+   fingers would touch it first). The palm plane moves with the opening: the RG6's depth curve
+   enters here;
 4. antipodality: the contact patch of each pad is the closing-region points within
    ``contact_tolerance`` of the outermost one; the mean outward normal of each patch must lie in
    the friction cone about the pad's pushing direction, and so must the line joining the patch
@@ -36,7 +38,7 @@ from mobigrasp.grasping.gripper import ParallelJawGripper
 
 __all__ = ["HandEvaluation", "evaluate_hands"]
 
-_CHUNK_ELEMENTS = 400_000  # candidates x points per vectorised block
+_CHUNK_ELEMENTS = 600_000  # candidates x points per vectorised block
 
 
 @dataclass(frozen=True)
@@ -79,8 +81,7 @@ def _pick(mask: NDArray[np.bool_], u: NDArray[np.float64]) -> NDArray[np.int64]:
 def _quality(
     left: NDArray[np.bool_],
     right: NDArray[np.bool_],
-    normals: NDArray[np.float64],
-    closing: NDArray[np.float64],
+    normals: NDArray[np.float32],
     line: NDArray[np.float64],
     contacts_xz: NDArray[np.float64],
     pad_xz: tuple[float, float],
@@ -89,13 +90,15 @@ def _quality(
 ) -> NDArray[np.float64]:
     """Fraction of perturbed closings that stay antipodal and on the pads, (V,) in [0, 1].
 
-    ``contacts_xz`` (V, 2, 2): (x, z) of the left and right patch centroids in the hand frame;
-    ``pad_xz``: half pad length and half finger height.
+    Everything in the hand frame (closing = +y). ``normals`` (V, K, 3) of the packed points;
+    ``line`` (V, 3) unit left-to-right patch centroid direction; ``contacts_xz`` (V, 2, 2): (x, z)
+    of the left and right patch centroids; ``pad_xz``: half pad length and half finger height.
     """
     v, p = len(left), config.num_perturbations
-    nL = normals[_pick(left, rng.random((v, p)))]  # (V, P, 3)
-    nR = normals[_pick(right, rng.random((v, p)))]
-    y = _unit(closing[:, None, :] + config.perturb_rotation * rng.standard_normal((v, p, 3)))
+    rows = np.arange(v)[:, None]
+    nL = normals[rows, _pick(left, rng.random((v, p)))].astype(float)  # (V, P, 3)
+    nR = normals[rows, _pick(right, rng.random((v, p)))].astype(float)
+    y = _unit(np.array([0.0, 1.0, 0.0]) + config.perturb_rotation * rng.standard_normal((v, p, 3)))
     mu = config.friction * (1.0 - config.perturb_friction * rng.random((v, p)))
     cos_cone = 1.0 / np.sqrt(1.0 + mu**2)
     u = line[:, None, :]
@@ -109,6 +112,42 @@ def _quality(
         & (np.sum(nR * u, axis=-1) >= cos_cone)
     )
     return np.asarray(ok.mean(axis=1), dtype=np.float64)
+
+
+def _slab(
+    P: NDArray[np.float32],
+    N: NDArray[np.float32],
+    O: NDArray[np.float64],
+    R: NDArray[np.float64],
+    half_z: float,
+) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """Points and normals in the hand frames, only those with ``|z| <= half_z``, packed.
+
+    Returns (c, K, 3) positions and (c, K, 3) normals, K the largest count; padding entries sit
+    at 1e6 m (finite, so masked sums stay finite) where no box test accepts them.
+    """
+    c = len(O)
+    R32 = R.astype(np.float32)
+    off = np.einsum("ck,ckj->cj", O, R).astype(np.float32)  # origins in the hand frames
+
+    def coord(A: NDArray[np.float32], j: int, o: NDArray[np.float32] | float) -> NDArray:
+        # (c, M) component j in the hand frames; broadcasting beats a K = 3 GEMM here
+        r = R32[:, :, j, None]
+        return r[:, 0] * A[:, 0] + r[:, 1] * A[:, 1] + r[:, 2] * A[:, 2] - o
+
+    z = coord(P, 2, off[:, 2, None])
+    rows, cols = np.nonzero(np.abs(z) <= half_z)
+    counts = np.bincount(rows, minlength=c)
+    K = max(int(counts.max()) if c else 0, 1)
+    pos = np.arange(len(rows)) - (np.cumsum(counts) - counts)[rows]
+    q = np.full((c, K, 3), 1e6, dtype=np.float32)
+    n = np.zeros((c, K, 3), dtype=np.float32)
+    q[rows, pos, 2] = z[rows, cols]
+    for j in (0, 1):
+        q[rows, pos, j] = coord(P, j, off[:, j, None])[rows, cols]
+    for j in (0, 1, 2):
+        n[rows, pos, j] = coord(N, j, 0.0)[rows, cols]
+    return q, n
 
 
 def evaluate_hands(
@@ -132,8 +171,7 @@ def evaluate_hands(
         rng: source of the quality perturbations (consumed in a fixed order).
     """
     P32 = np.ascontiguousarray(points, dtype=np.float32)
-    N64 = np.asarray(normals, dtype=float)
-    P64 = np.asarray(points, dtype=float)
+    N32 = np.ascontiguousarray(normals, dtype=np.float32)
     C, D, M = len(origins), len(depths), len(points)
     valid = np.zeros((C, D), dtype=bool)
     centres = np.zeros((C, D, 3))
@@ -151,10 +189,9 @@ def evaluate_hands(
     m = np.float32(config.collision_margin)
     step = max(1, _CHUNK_ELEMENTS // max(M, 1))
     for start in range(0, C, step):
-        sl = slice(start, min(start + step, C))
-        R = np.asarray(rotations[sl], dtype=float)
-        O = np.asarray(origins[sl], dtype=float)
-        Q = (P32[None] - O[:, None].astype(np.float32)) @ R.astype(np.float32)  # (c, M, 3)
+        R = np.asarray(rotations[start : start + step], dtype=float)
+        O = np.asarray(origins[start : start + step], dtype=float)
+        Q, NQ = _slab(P32, N32, O, R, max(half_h, palm_z / 2.0) + float(m))
         x, y, z = Q[..., 0], Q[..., 1], Q[..., 2]
         az = np.abs(z)
         zf = az <= half_h
@@ -175,16 +212,17 @@ def evaluate_hands(
             w = yhi - ylo
             left = tb & (yb <= (ylo + tol)[:, None])
             right = tb & (yb >= (yhi - tol)[:, None])
-            Lf, Rf = left.astype(float), right.astype(float)
-            nl, nr = Lf.sum(axis=1), Rf.sum(axis=1)
-            nL = _unit(Lf @ N64)
-            nR = _unit(Rf @ N64)
-            cL, cR = (Lf @ P64) / nl[:, None], (Rf @ P64) / nr[:, None]
+            nb, qb = NQ[has], Q[has]
+            lf = left.astype(np.float32)[:, None, :]
+            rf = right.astype(np.float32)[:, None, :]
+            nL = _unit((lf @ nb)[:, 0].astype(float))
+            nR = _unit((rf @ nb)[:, 0].astype(float))
+            cL = (lf @ qb)[:, 0].astype(float) / left.sum(axis=1)[:, None]
+            cR = (rf @ qb)[:, 0].astype(float) / right.sum(axis=1)[:, None]
             line = _unit(cR - cL)
-            closing = R[has, :, 1]
             anti = (
-                (-np.sum(nL * closing, axis=1) >= cos0)
-                & (np.sum(nR * closing, axis=1) >= cos0)
+                (-nL[:, 1] >= cos0)
+                & (nR[:, 1] >= cos0)
                 & (-np.sum(nL * line, axis=1) >= cos0)
                 & (np.sum(nR * line, axis=1) >= cos0)
             )
@@ -207,29 +245,38 @@ def evaluate_hands(
             d32 = d[:, None].astype(np.float32)
             # boxes grown by the margin: the voxel cloud sits up to ~a voxel off the surface
             finger = (
-                zm[rows] & (xs >= -d32 - m) & (xs <= half_pad + m)
-                & (yc >= half - m) & (yc <= half + thick + m)
+                zm[rows]
+                & (xs >= -d32 - m)
+                & (xs <= half_pad + m)
+                & (yc >= half - m)
+                & (yc <= half + thick + m)
             )
             palm = (
-                zpm[rows] & (xs < -d32 + m) & (xs >= -d32 - palm_x - m)
-                & (yc <= palm_y / 2.0 + m)
+                zpm[rows] & (xs < -d32 + m) & (xs >= -d32 - palm_x - m) & (yc <= palm_y / 2.0 + m)
             )
-            free = ~(finger | palm).any(axis=1)
+            # between the fingers, behind the pads, the object must be no wider than at the
+            # pads, or the fingers would touch it there first
+            inside = (
+                zf[rows]
+                & (xs >= -d32)
+                & (xs < -half_pad)
+                & (yc > (w[sel] / 2.0 + tol)[:, None].astype(np.float32))
+            )
+            free = ~(finger | palm | inside).any(axis=1)
             counts["collision"] += int(np.sum(~free))
             if not np.any(free):
                 continue
             ok = sel[free]
-            gi = start + has[ok]  # global candidate indices
-            Rg, Og = R[has[ok]], O[has[ok]]
-            c2 = np.stack([cL[ok], cR[ok]], axis=1) - Og[:, None]  # (V, 2, 3)
-            xz = np.einsum("vsk,vkj->vsj", c2, Rg[:, :, [0, 2]]) - [t, 0.0]
+            local = has[ok]
+            xz = np.stack([cL[ok], cR[ok]], axis=1)[:, :, [0, 2]] - [t, 0.0]
             q = _quality(
-                left[ok], right[ok], N64, closing[ok], line[ok], xz, (half_pad, half_h),
-                config, rng,
+                left[ok], right[ok], NQ[local], line[ok], xz, (half_pad, half_h), config, rng
             )
+            gi = start + local  # global candidate indices
             valid[gi, k] = True
             widths[gi, k] = w[ok]
             quality[gi, k] = q
+            Rg, Og = R[local], O[local]
             centres[gi, k] = Og + Rg[:, :, 0] * t + Rg[:, :, 1] * shift[free][:, None]
     counts["valid"] = int(valid.sum())
     return HandEvaluation(valid, centres, widths, quality, counts, min_anti)

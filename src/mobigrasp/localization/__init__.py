@@ -2,7 +2,7 @@
 
 from mobigrasp.localization.base_pose import LocalizationConfig, RobotPose, estimate_base_pose
 from mobigrasp.localization.layout import DETECTOR_CORNERS, TagDetection, TagLayout, detect_tags
-from mobigrasp.localization.localize import dora_layout, localize
+from mobigrasp.localization.localize import localize
 
 __all__ = [
     "DETECTOR_CORNERS",
@@ -11,7 +11,6 @@ __all__ = [
     "TagDetection",
     "TagLayout",
     "detect_tags",
-    "dora_layout",
     "estimate_base_pose",
     "localize",
 ]

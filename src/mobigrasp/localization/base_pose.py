@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,11 +32,15 @@ __all__ = ["LocalizationConfig", "RobotPose", "estimate_base_pose"]
 @dataclass(frozen=True)
 class LocalizationConfig:
     """``method``: ``default`` (one bundle PnP) or ``thesis``; ``use_depth``: add the tag
-    interiors' depth (default method); ``depth_sigma`` [m] / ``pixel_sigma`` [px] weigh the two
-    residuals; ``max_reprojection_px``: refuse a solution whose RMS reprojection error is larger."""
+    interiors' depth (default method; off by default: on rendered ZED2-like frames the corners
+    alone are more accurate, see bench/localization.py, while depth rescues a wrong tag size);
+    ``depth_sigma`` [m] / ``pixel_sigma`` [px] weigh the two residuals; ``max_reprojection_px``:
+    refuse a solution whose RMS reprojection error is larger."""
 
-    method: Literal["default", "thesis"] = field(default="default", metadata=choices("default", "thesis"))
-    use_depth: bool = True
+    method: Literal["default", "thesis"] = field(
+        default="default", metadata=choices("default", "thesis")
+    )
+    use_depth: bool = False
     depth_sigma: float = field(default=0.005, metadata=bounds(1e-5, 1.0))
     pixel_sigma: float = field(default=0.5, metadata=bounds(1e-3, 100.0))
     max_reprojection_px: float = field(default=8.0, metadata=bounds(0.0, 1000.0))
@@ -56,8 +60,7 @@ class RobotPose:
         return quaternion_from_matrix(self.T_camera_base.rotation)
 
 
-def _project(K: NDArray[np.float64], R: NDArray[np.float64], t: NDArray[np.float64],
-             X: NDArray[np.float64]) -> NDArray[np.float64]:
+def _project(K: NDArray[Any], R: NDArray[Any], t: NDArray[Any], X: NDArray[Any]) -> NDArray[Any]:
     p = X @ R.T + t
     return (p[:, :2] / p[:, 2:3]) * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
 
@@ -145,8 +148,12 @@ def _refine_depth(R, t, X, x, lifted, K, cfg):  # type: ignore[no-untyped-def]
     return Rotation.from_rotvec(sol.x[:3]).as_matrix(), sol.x[3:]
 
 
-def _thesis(dets: Sequence[TagDetection], layout: TagLayout, depth: NDArray[np.float32] | None,
-            K: CameraIntrinsics) -> tuple[NDArray[np.float64], TagDetection]:
+def _thesis(
+    dets: Sequence[TagDetection],
+    layout: TagLayout,
+    depth: NDArray[np.float32] | None,
+    K: CameraIntrinsics,
+) -> tuple[NDArray[np.float64], TagDetection]:
     if depth is None:
         raise LocalizationError("the thesis' tag method needs a depth image")
     for det in sorted(dets, key=lambda d: -d.decision_margin):
@@ -158,16 +165,20 @@ def _thesis(dets: Sequence[TagDetection], layout: TagLayout, depth: NDArray[np.f
         H, W = depth.shape
         if np.any((uv < 0) | (uv >= [W, H])):
             continue
-        z = np.array([np.nanmedian(depth[max(v - 2, 0) : v + 3, max(u - 2, 0) : u + 3])
-                      for u, v in uv])
+        z = np.array(
+            [np.nanmedian(depth[max(v - 2, 0) : v + 3, max(u - 2, 0) : u + 3]) for u, v in uv]
+        )
         if not np.all(np.isfinite(z)):
             continue
         P = K.backproject(det.corners[:, 0], det.corners[:, 1], z)
         xa = P[br] - P[bl]
         ya = P[ur] - P[br]
         za = np.cross(xa, ya)
-        R = orthonormalize(np.stack([xa / np.linalg.norm(xa), ya / np.linalg.norm(ya),
-                                     za / np.linalg.norm(za)], axis=1))
+        R = orthonormalize(
+            np.stack(
+                [xa / np.linalg.norm(xa), ya / np.linalg.norm(ya), za / np.linalg.norm(za)], axis=1
+            )
+        )
         T_ct = np.eye(4)
         T_ct[:3, :3] = R
         T_ct[:3, 3] = P.mean(axis=0)
@@ -210,8 +221,9 @@ def estimate_base_pose(
     else:
         sol = _solve_pnp(X, x, K)
         if sol is None:
-            raise LocalizationError(f"PnP found no pose in front of the camera for tags "
-                                    f"{[d.tag_id for d in dets]}")
+            raise LocalizationError(
+                f"PnP found no pose in front of the camera for tags {[d.tag_id for d in dets]}"
+            )
         R, t, _ = sol
         if cfg.use_depth and depth is not None:
             lifted = [_tag_plane_corners(d, depth, intrinsics) for d in dets]

@@ -2,9 +2,11 @@
 
 Frames: a tag frame ``tag<k>`` has its origin at the tag centre, z out of the tag, x along the
 printed image's columns (left to right) and y along its rows upwards (bottom to top), as in
-:mod:`mobigrasp.robot.specs`. The detector reports corners against its own frame (AprilTag 3:
-x right, y down, z into the tag, corners at (-s, s), (s, s), (s, -s), (-s, -s) for half-size
-s); ``TagLayout.T_tag_detector`` maps it into the tag frame (Rx(pi) by default).
+:mod:`mobigrasp.robot.specs`, for tag images as OpenCV's ``DICT_APRILTAG_36h11`` draws them. The
+detector reports corners against its own frame (pupil_apriltags: corners at (-s, s), (s, s),
+(s, -s), (-s, -s) for half-size s, z into the tag); ``TagLayout.T_tag_detector`` maps it into
+the tag frame: ``diag(-1, 1, -1)`` (pi about y) by default, measured on such images (the same
+as ``robot.specs.TAG_FROM_PUPIL``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ __all__ = ["DETECTOR_CORNERS", "TagDetection", "TagLayout", "detect_tags"]
 
 #: (4, 2) corner coordinates in the detector's tag frame, in units of the half size.
 DETECTOR_CORNERS = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
-_RX_PI = np.diag([1.0, -1.0, -1.0, 1.0])
+_TAG_FROM_DETECTOR = np.diag([-1.0, 1.0, -1.0, 1.0])  # pi about y
 
 
 @dataclass(frozen=True)
@@ -34,13 +36,13 @@ class TagLayout:
         poses: tag id -> (4, 4) pose of the tag frame in the base frame.
         sizes: tag id -> side of the black square [m].
         base_frame: name of the body frame (``base``).
-        T_tag_detector: (4, 4) the detector's tag frame in ours (Rx(pi): AprilTag 3).
+        T_tag_detector: (4, 4) the detector's tag frame in ours (default: pi about y).
     """
 
     poses: Mapping[int, NDArray[np.float64]]
     sizes: Mapping[int, float]
     base_frame: str = "base"
-    T_tag_detector: NDArray[np.float64] = field(default_factory=lambda: _RX_PI.copy())
+    T_tag_detector: NDArray[np.float64] = field(default_factory=lambda: _TAG_FROM_DETECTOR.copy())
 
     def __post_init__(self) -> None:
         poses = {}
@@ -67,13 +69,16 @@ class TagLayout:
         object.__setattr__(self, "T_tag_detector", Td)
 
     @classmethod
-    def from_specs(cls, specs: Iterable[Any], base_frame: str = "base") -> TagLayout:
+    def from_specs(
+        cls, specs: Iterable[Any], base_frame: str = "base", T_tag_detector: ArrayLike | None = None
+    ) -> TagLayout:
         """From objects with ``tag_id``, ``size`` and ``T_base_tag`` (robot.specs.TagSpec)."""
         specs = list(specs)
         return cls(
             {int(s.tag_id): np.asarray(s.T_base_tag) for s in specs},
             {int(s.tag_id): float(s.size) for s in specs},
             base_frame,
+            _TAG_FROM_DETECTOR.copy() if T_tag_detector is None else np.asarray(T_tag_detector),
         )
 
     @property
@@ -121,21 +126,34 @@ def detect_tags(
     *,
     family: str = "tag36h11",
     nthreads: int = 2,
-    quad_decimate: float = 1.0,
+    quad_decimate: float | None = None,
     max_hamming: int = 1,
 ) -> list[TagDetection]:
-    """Detect AprilTags in an image (H, W) grey or (H, W, 3) RGB uint8, sorted by id."""
+    """Detect AprilTags in an image (H, W) grey or (H, W, 3) RGB uint8, sorted by id.
+
+    ``quad_decimate``: quad search on an image subsampled by this factor (corners are refined
+    at full resolution); default 1 up to 800 px wide, 2 above.
+    """
     img = np.asarray(image)
     if img.ndim == 3:
-        img = (img[..., :3].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32))
+        img = img[..., :3].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
         img = np.clip(img + 0.5, 0, 255).astype(np.uint8)
     if img.ndim != 2:
-        raise LocalizationError(f"tag detection needs an (H, W) or (H, W, 3) image, got {img.shape}")
+        raise LocalizationError(
+            f"tag detection needs an (H, W) or (H, W, 3) image, got {img.shape}"
+        )
     img = np.ascontiguousarray(img, dtype=np.uint8)
+    if quad_decimate is None:
+        quad_decimate = 1.0 if img.shape[1] <= 800 else 2.0
     dets = _detector(family, int(nthreads), float(quad_decimate)).detect(img)
     out = [
-        TagDetection(int(d.tag_id), np.asarray(d.corners, float), np.asarray(d.center, float),
-                     float(d.decision_margin), int(d.hamming))
+        TagDetection(
+            int(d.tag_id),
+            np.asarray(d.corners, float),
+            np.asarray(d.center, float),
+            float(d.decision_margin),
+            int(d.hamming),
+        )
         for d in dets
         if int(d.hamming) <= max_hamming
     ]

@@ -69,7 +69,7 @@ def physical_properties(
         mass=float(mass),
         friction=tuple(float(f) for f in friction),  # type: ignore[arg-type]
         center_of_mass=tuple(float(c) for c in solid.center_mass),  # type: ignore[arg-type]
-        inertia=tuple(tuple(float(v) for v in row) for row in inertia),
+        inertia=tuple(tuple(float(v) for v in row) for row in inertia),  # type: ignore[misc]
         mass_source=mass_source,
     )
     return phys, {"volume": volume, "volume_source": source, "density": float(density)}
@@ -100,8 +100,8 @@ def model_from_mesh(
     points, normals = sample_surface(
         mesh,
         spacing=spacing,
-        method=sampling,
-        seed=seed,  # type: ignore[arg-type]
+        method=sampling,  # type: ignore[arg-type]
+        seed=seed,
     )
     prov: dict[str, Any] = {"mobigrasp": __version__, **(provenance or {})}
     prov["surface"] = {
@@ -152,11 +152,14 @@ def model_from_points(
             f"point cloud {name!r} needs at least 4 finite points, got {len(pts)}"
         )
     try:
-        hull = trimesh.convex.convex_hull(pts)
+        with np.errstate(divide="ignore", invalid="ignore"):  # flat clouds: zero volume
+            hull = trimesh.convex.convex_hull(pts)
     except Exception as e:  # qhull refuses flat or collinear clouds
         raise InvalidMeshError(f"point cloud {name!r} is flat or degenerate: {e}") from e
     check_arrays(hull.vertices, hull.faces, f"convex hull of {name!r}")
-    if not hull.volume > 1e-12:
+    with np.errstate(divide="ignore", invalid="ignore"):  # a flat hull has zero volume
+        flat = not float(hull.volume) > 1e-12
+    if flat:
         raise InvalidMeshError(f"point cloud {name!r} encloses no volume (flat cloud)")
     k = int(min(neighbours, len(pts)))
     _, idx = cKDTree(pts).query(pts, k=k)

@@ -33,8 +33,8 @@ from mobigrasp.objects.store import (
     count_grasps,
     grasps_npz_bytes,
     mesh_ply_bytes,
-    read_mesh_ply,
     read_grasps,
+    read_mesh_ply,
     read_surface_ply,
     slow_write_hook,
     surface_ply_bytes,
@@ -159,6 +159,7 @@ class ObjectLibrary:
                 shutil.rmtree(trash, ignore_errors=True)
             else:
                 os.rename(tmp, final)
+            _fsync_dir(self.root)
         except OSError as e:
             raise LibraryError(f"could not write object {name!r} into {self.root}: {e}") from e
         finally:
@@ -327,6 +328,20 @@ class ObjectLibrary:
             prov = {"generator": "thesis-import-1", "source": str(grasp_file.resolve())}
             self.save_grasps(name, grasps, prov)
         return model
+
+
+def _fsync_dir(path: Path) -> None:
+    """Make a rename in ``path`` durable (a no-op where directories cannot be opened)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def _describe(model: ObjectModel) -> dict[str, Any]:

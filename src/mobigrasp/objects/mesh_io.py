@@ -87,9 +87,9 @@ def load_mesh(path: str | Path, *, scale: float = 1.0) -> tuple[Any, dict[str, A
                 f"{path.name} holds no triangle mesh (is it a text or point-cloud file "
                 f"named {suffix}?)"
             )
-        mesh = trimesh.util.concatenate(meshes)
+        mesh: Any = trimesh.util.concatenate(meshes)
     elif isinstance(loaded, trimesh.Trimesh):
-        mesh = trimesh.Trimesh(loaded.vertices, loaded.faces, process=False)
+        mesh = trimesh.Trimesh(np.asarray(loaded.vertices), np.asarray(loaded.faces), process=False)
         record["geometries"] = 1
     else:
         raise InvalidMeshError(f"{path.name} holds a {type(loaded).__name__}, not a triangle mesh")

@@ -46,7 +46,7 @@ GENERATOR_VERSION = "primitives-1"
 DEFAULT_DENSITY = {"cuboid": 500.0, "cylinder": 800.0, "carton": 1030.0 * 0.95}
 
 # name -> (generator, parameters, effective density [kg/m^3])
-THESIS_OBJECTS: dict[str, tuple[str, dict[str, float], float]] = {
+THESIS_OBJECTS: dict[str, tuple[str, dict[str, Any], float]] = {
     "bottle": ("cylinder", {"radius": 0.0375, "height": 0.22}, 900.0),
     "box": ("cuboid", {"x": 0.06, "y": 0.06, "z": 0.16}, 400.0),
     "carton": ("carton", {}, 1030.0 * 0.95),

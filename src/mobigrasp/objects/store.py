@@ -98,24 +98,49 @@ def mesh_ply_bytes(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> b
 
 
 def read_mesh_ply(path: Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Vertices (V, 3) [m] and faces (F, 3) from a ``mesh.ply`` written by this module."""
+    """Vertices (V, 3) [m] and faces (F, 3) from a ``mesh.ply``.
+
+    The layout this module writes is read directly; any other PLY (a hand-placed file, another
+    precision) through trimesh.
+    """
     data = path.read_bytes()
     end = data.find(b"end_header\n")
     if not data.startswith(b"ply\n") or end < 0:
-        raise LibraryError(f"{path} is not a PLY file; rebuild the object")
+        raise LibraryError(f"{path} is not a PLY file; re-add the object")
     lines = data[:end].decode("ascii", "replace").splitlines()
     counts = {ln.split()[1]: int(ln.split()[2]) for ln in lines if ln.startswith("element ")}
-    if "property list uchar int vertex_indices" not in lines or set(counts) != {"vertex", "face"}:
-        raise LibraryError(f"{path} is not a mobigrasp mesh (double vertices, int triangles)")
+    ours = [ln for ln in lines if ln.startswith(("property", "element", "format"))] == [
+        "format binary_little_endian 1.0",
+        f"element vertex {counts.get('vertex')}",
+        "property double x",
+        "property double y",
+        "property double z",
+        f"element face {counts.get('face')}",
+        "property list uchar int vertex_indices",
+    ]
+    if not ours:
+        return _read_mesh_trimesh(path)
     nv, nf = counts["vertex"], counts["face"]
-    body = data[end + len(b"end_header\n"):]
+    body = data[end + len(b"end_header\n") :]
     if len(body) != nv * 24 + nf * 13:
         raise LibraryError(f"{path} is truncated: {len(body)} bytes for {nv} vertices, {nf} faces")
     v = np.frombuffer(body[: nv * 24], dtype="<f8").reshape(nv, 3).astype(np.float64)
-    rows = np.frombuffer(body[nv * 24:], dtype=[("n", "u1"), ("idx", "<i4", (3,))])
+    rows = np.frombuffer(body[nv * 24 :], dtype=[("n", "u1"), ("idx", "<i4", (3,))])
     if np.any(rows["n"] != 3):
         raise LibraryError(f"{path} holds non-triangle faces")
     return v, rows["idx"].astype(np.int64)
+
+
+def _read_mesh_trimesh(path: Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    import trimesh
+
+    try:
+        mesh: Any = trimesh.load(str(path), process=False, force="mesh")
+    except Exception as e:  # trimesh raises many types for broken files
+        raise LibraryError(f"{path} is not a readable mesh ({e}); re-add the object") from e
+    if len(mesh.faces) == 0:
+        raise LibraryError(f"{path} holds no triangles; re-add the object")
+    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
 
 
 def read_surface_ply(path: Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -153,13 +178,13 @@ def make_grasp_set(
 def grasps_npz_bytes(grasps: GraspSet, meta: dict[str, Any]) -> bytes:
     """``grasps_<gripper>.npz`` content: the GraspSet arrays and a JSON ``meta`` string."""
     buf = io.BytesIO()
-    np.savez(
-        buf,
-        **grasps.to_arrays(),
+    arrays: dict[str, Any] = dict(grasps.to_arrays())
+    arrays.update(
         gripper=np.array(grasps.gripper),
         frame=np.array(grasps.frame),
         meta=np.array(json.dumps(meta, sort_keys=True)),
     )
+    np.savez(buf, **arrays)
     return buf.getvalue()
 
 

@@ -114,19 +114,17 @@ def poisson_disk(
     a = np.concatenate([pairs[:, 0], pairs[:, 1]])
     b = np.concatenate([pairs[:, 1], pairs[:, 0]])
     order = np.argsort(a, kind="stable")
-    a, b = a[order], b[order]
-    nodes, starts = np.unique(a, return_index=True)  # neighbour lists are a[starts[i]:...]
+    a, b = a[order], b[order]  # sorted by a: each node's neighbour list is contiguous
     prio = rng.permutation(n).astype(np.int64)
     state = np.zeros(n, dtype=np.int8)  # 0 undecided, 1 kept, -1 removed
-    while True:
-        und = state == 0
-        if not und.any():
-            break
-        vals = np.where(und[b], prio[b], n)  # priorities of undecided neighbours
-        best = np.full(n, n, dtype=np.int64)
-        best[nodes] = np.minimum.reduceat(vals, starts)
-        win = und & (prio < best)
+    while len(a):
+        starts = np.flatnonzero(np.r_[True, a[1:] != a[:-1]])
+        best = np.full(n, n, dtype=np.int64)  # lowest priority among undecided neighbours
+        best[a[starts]] = np.minimum.reduceat(prio[b], starts)
+        win = (state == 0) & (prio < best)
         state[win] = 1
-        lose = win[a] & (state[b] == 0)
-        state[b[lose]] = -1
+        state[b[win[a]]] = -1  # neighbours of a winner leave
+        live = (state[a] == 0) & (state[b] == 0)
+        a, b = a[live], b[live]  # only edges between undecided points matter from now on
+    state[state == 0] = 1  # points left without undecided neighbours are kept
     return np.flatnonzero(state == 1)

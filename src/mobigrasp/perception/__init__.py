@@ -9,15 +9,17 @@ from mobigrasp.perception.cloud import (
     statistical_outlier_filter,
     voxel_downsample,
 )
+from mobigrasp.perception.detect import Detection, detect_objects
 from mobigrasp.perception.frame import RGBDFrame
 from mobigrasp.perception.grasps import grasp_matrix, grasps_in_camera
-from mobigrasp.perception.identify import IdentifyConfig, Identification, identify, size_score
+from mobigrasp.perception.identify import Identification, IdentifyConfig, identify, size_score
 from mobigrasp.perception.intrinsics import CameraIntrinsics
 from mobigrasp.perception.pose import (
     PoseConfig,
     PoseEstimate,
     estimate_pose,
     free_space_violation,
+    noise_sigma,
     pose_preset,
     score_pose,
 )
@@ -43,9 +45,10 @@ __all__ = [
     "BagTopics",
     "CameraIntrinsics",
     "CloudFilterConfig",
+    "Detection",
     "FrameSource",
-    "IdentifyConfig",
     "Identification",
+    "IdentifyConfig",
     "Plane",
     "PoseConfig",
     "PoseEstimate",
@@ -57,6 +60,7 @@ __all__ = [
     "TabletopSegmenter",
     "ZedSource",
     "choose_target",
+    "detect_objects",
     "draw_overlay",
     "estimate_pose",
     "fit_support_plane",
@@ -66,6 +70,7 @@ __all__ = [
     "grasps_in_camera",
     "identify",
     "load_frame",
+    "noise_sigma",
     "object_cloud",
     "pose_preset",
     "radius_filter",

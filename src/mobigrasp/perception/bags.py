@@ -49,19 +49,31 @@ def _image_array(msg: Any) -> NDArray[Any]:
     data = np.asarray(msg.data, dtype=np.uint8)
     big = bool(msg.is_bigendian)
     table: dict[str, tuple[str, int]] = {
-        "rgb8": ("u1", 3), "bgr8": ("u1", 3), "rgba8": ("u1", 4), "bgra8": ("u1", 4),
-        "mono8": ("u1", 1), "8uc1": ("u1", 1), "8uc3": ("u1", 3),
-        "32fc1": ("f4", 1), "16uc1": ("u2", 1), "mono16": ("u2", 1),
+        "rgb8": ("u1", 3),
+        "bgr8": ("u1", 3),
+        "rgba8": ("u1", 4),
+        "bgra8": ("u1", 4),
+        "mono8": ("u1", 1),
+        "8uc1": ("u1", 1),
+        "8uc3": ("u1", 3),
+        "32fc1": ("f4", 1),
+        "16uc1": ("u2", 1),
+        "mono16": ("u2", 1),
     }
     if enc not in table:
-        raise PerceptionError(f"image encoding '{msg.encoding}' is not supported; use one of "
-                              f"{', '.join(sorted(table))}")
+        raise PerceptionError(
+            f"image encoding '{msg.encoding}' is not supported; use one of "
+            f"{', '.join(sorted(table))}"
+        )
     kind, ch = table[enc]
     dt = np.dtype(kind).newbyteorder(">" if big else "<")
     step = int(msg.step)
     rows = data.reshape(h, step)[:, : w * ch * dt.itemsize]
-    arr = np.ascontiguousarray(rows).view(dt).reshape(h, w, ch) if ch > 1 else \
-        np.ascontiguousarray(rows).view(dt).reshape(h, w)
+    arr = (
+        np.ascontiguousarray(rows).view(dt).reshape(h, w, ch)
+        if ch > 1
+        else np.ascontiguousarray(rows).view(dt).reshape(h, w)
+    )
     arr = arr.astype(arr.dtype.newbyteorder("="))
     if enc in ("bgr8", "bgra8"):
         arr = arr[:, :, [2, 1, 0]]
@@ -77,7 +89,9 @@ def _depth_m(msg: Any) -> NDArray[np.float32]:
     if arr.dtype == np.uint16:
         return arr.astype(np.float32) * np.float32(1e-3)
     if arr.dtype != np.float32 or arr.ndim != 2:
-        raise PerceptionError(f"depth image encoding '{msg.encoding}' must be 32FC1 [m] or 16UC1 [mm]")
+        raise PerceptionError(
+            f"depth image encoding '{msg.encoding}' must be 32FC1 [m] or 16UC1 [mm]"
+        )
     return arr
 
 
@@ -103,7 +117,11 @@ def _cloud_arrays(msg: Any, frame: str) -> tuple[NDArray[np.float32], NDArray[np
 
     def f32(name: str) -> NDArray[np.float32]:
         o = int(fields[name].offset)
-        return np.ascontiguousarray(rows[:, :, o : o + 4]).view(f"{order}f4")[:, :, 0].astype(np.float32)
+        return (
+            np.ascontiguousarray(rows[:, :, o : o + 4])
+            .view(f"{order}f4")[:, :, 0]
+            .astype(np.float32)
+        )
 
     xyz = np.stack([f32("x"), f32("y"), f32("z")], axis=-1)
     if frame == "ros":  # x forward, y left, z up -> x right, y down, z forward
@@ -151,7 +169,8 @@ def read_bag_frames(
             listing = ", ".join(f"{t} ({m})" for t, m in sorted(have.items())) or "none"
             raise PerceptionError(
                 f"bag {path} lacks topic(s) {', '.join(missing)}; it has: {listing}. Set the "
-                "topic names (BagTopics / --color-topic, --depth-topic, --info-topic, --cloud-topic)"
+                "topic names (BagTopics / --color-topic, --depth-topic, --info-topic, "
+                "--cloud-topic)"
             )
         conns = [c for c in reader.connections if c.topic in wanted]
         info: CameraIntrinsics | None = None

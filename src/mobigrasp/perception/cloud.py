@@ -33,7 +33,7 @@ class CloudFilterConfig:
     std_ratio: float = field(default=2.0, metadata=bounds(0.0, 100.0))
     radius: float = field(default=0.0, metadata=bounds(0.0, 1.0))
     min_neighbors: int = field(default=4, metadata=bounds(1, 1000))
-    max_points: int = field(default=20000, metadata=bounds(10, 10**7))
+    max_points: int = field(default=2500, metadata=bounds(10, 10**7))
     min_points: int = field(default=30, metadata=bounds(3, 10**6))
     seed: int = 0
 

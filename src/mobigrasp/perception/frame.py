@@ -101,7 +101,8 @@ class RGBDFrame:
         """Raise PerceptionError when (almost) no pixel has a depth measurement."""
         if self.valid_fraction < min_fraction:
             raise PerceptionError(
-                f"only {100 * self.valid_fraction:.2f} % of the pixels of frame '{self.frame}' have "
+                f"only {100 * self.valid_fraction:.2f} % of the pixels of frame '{self.frame}' "
+                "have "
                 f"depth (need at least {100 * min_fraction:.1f} %): is the depth stream on, in "
                 "range and in metres?"
             )

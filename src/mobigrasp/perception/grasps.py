@@ -32,6 +32,7 @@ def grasp_matrix(grasps_camera: GraspSet) -> NDArray[np.float64]:
     """The thesis' (N, 14) grasp matrix ``[r11 r12 r13 x r21 r22 r23 y r31 r32 r33 z width
     score]`` of grasps in the camera frame; score = physics success where validated, else the
     analytic quality."""
-    score = np.where(np.isfinite(grasps_camera.sim_success), grasps_camera.sim_success,
-                     grasps_camera.quality)
+    score = np.where(
+        np.isfinite(grasps_camera.sim_success), grasps_camera.sim_success, grasps_camera.quality
+    )
     return rows14_from_grasps(grasps_camera.poses, grasps_camera.widths, score)

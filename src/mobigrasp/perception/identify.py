@@ -22,7 +22,7 @@ from mobigrasp.perception.frame import RGBDFrame
 from mobigrasp.perception.pose import PoseConfig, PoseEstimate, _model_data, estimate_pose
 from mobigrasp.perception.segmentation import Plane
 
-__all__ = ["IdentifyConfig", "Identification", "identify", "size_score"]
+__all__ = ["Identification", "IdentifyConfig", "identify", "size_score"]
 
 UNKNOWN = "unknown"
 
@@ -59,7 +59,10 @@ def _extent2(p: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def size_score(
-    model: ObjectModel, points_camera: ArrayLike, plane: Plane | None, tolerance: float = 0.2,
+    model: ObjectModel,
+    points_camera: ArrayLike,
+    plane: Plane | None,
+    tolerance: float = 0.2,
     rest_poses: NDArray[np.float64] | None = None,
 ) -> float:
     """How well the view's size fits the model, in [0, 1] (1: a perfect fit).
@@ -113,13 +116,20 @@ def identify(
 ) -> Identification:
     """Identify the object whose view (N, 3) [m] (camera frame, outliers removed) is given."""
     if not models:
-        raise PerceptionError("identification needs at least one candidate model (the library is empty)")
+        raise PerceptionError(
+            "identification needs at least one candidate model (the library is empty)"
+        )
     cfg = config or IdentifyConfig()
     pcfg = pose_config or PoseConfig()
     p = np.asarray(points_camera, dtype=float)
     sizes = {
-        m.name: size_score(m, p, plane, cfg.size_tolerance,
-                           _model_data(m).stable_poses(pcfg) if plane is not None else None)
+        m.name: size_score(
+            m,
+            p,
+            plane,
+            cfg.size_tolerance,
+            _model_data(m).stable_poses(pcfg) if plane is not None else None,
+        )
         for m in models
     }
     ranked = sorted(models, key=lambda m: -sizes[m.name])

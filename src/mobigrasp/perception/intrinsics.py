@@ -37,18 +37,23 @@ class CameraIntrinsics:
         for name in ("fx", "fy", "cx", "cy"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise PerceptionError(f"camera intrinsics {name} must be a finite number, got {v!r}")
+                raise PerceptionError(
+                    f"camera intrinsics {name} must be a finite number, got {v!r}"
+                )
             object.__setattr__(self, name, float(v))
         for name in ("width", "height"):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or int(v) <= 0:
-                raise PerceptionError(f"camera intrinsics {name} must be a positive integer, got {v!r}")
+                raise PerceptionError(
+                    f"camera intrinsics {name} must be a positive integer, got {v!r}"
+                )
             object.__setattr__(self, name, int(v))
         if self.fx <= 0 or self.fy <= 0:
             raise PerceptionError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
         if not (0 <= self.cx <= self.width and 0 <= self.cy <= self.height):
             raise PerceptionError(
-                f"principal point ({self.cx}, {self.cy}) lies outside the {self.width}x{self.height}"
+                f"principal point ({self.cx}, {self.cy}) lies outside the "
+                f"{self.width}x{self.height}"
                 " image; are width/height or cx/cy swapped or from another resolution?"
             )
 
@@ -89,8 +94,12 @@ class CameraIntrinsics:
 
     def to_dict(self) -> dict[str, float | int]:
         return {
-            "width": self.width, "height": self.height,
-            "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+            "width": self.width,
+            "height": self.height,
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
         }
 
     # --- derived ------------------------------------------------------------------------
@@ -108,8 +117,12 @@ class CameraIntrinsics:
         """The intrinsics of the image resized by ``factor`` (pixel-centre convention)."""
         w, h = round(self.width * factor), round(self.height * factor)
         return CameraIntrinsics(
-            self.fx * factor, self.fy * factor,
-            (self.cx + 0.5) * factor - 0.5, (self.cy + 0.5) * factor - 0.5, w, h,
+            self.fx * factor,
+            self.fy * factor,
+            (self.cx + 0.5) * factor - 0.5,
+            (self.cy + 0.5) * factor - 0.5,
+            w,
+            h,
         )
 
     def project(self, points: Any) -> NDArray[np.float64]:

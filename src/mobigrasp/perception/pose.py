@@ -27,20 +27,30 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobigrasp.config import bounds, choices, from_mapping
-from mobigrasp.errors import ConfigError, PerceptionError
+from mobigrasp.errors import ConfigError
 from mobigrasp.geometry import RigidTransform
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception.frame import RGBDFrame
 from mobigrasp.perception.segmentation import Plane
 
-__all__ = ["PoseConfig", "PoseEstimate", "estimate_pose", "free_space_violation", "pose_preset", "score_pose"]
+__all__ = [
+    "PoseConfig",
+    "PoseEstimate",
+    "estimate_pose",
+    "free_space_violation",
+    "noise_sigma",
+    "pose_preset",
+    "score_pose",
+]
 
 
 @dataclass(frozen=True)
 class PoseConfig:
     """Pose-estimation parameters; build the named ones with :func:`pose_preset`."""
 
-    method: Literal["thesis", "default"] = field(default="default", metadata=choices("thesis", "default"))
+    method: Literal["thesis", "default"] = field(
+        default="default", metadata=choices("thesis", "default")
+    )
     # thesis recipe
     voxel_sizes: tuple[float, ...] = (0.1, 0.05, 0.025, 0.01)
     max_correspondence: tuple[float, ...] = (0.3, 0.2, 0.07, 0.05)
@@ -54,7 +64,7 @@ class PoseConfig:
     search_truncation: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
     search_resolution: float = field(default=0.003, metadata=bounds(1e-4, 0.1))
     refine_candidates: int = field(default=3, metadata=bounds(1, 100))
-    icp_points: int = field(default=800, metadata=bounds(10, 10**6))
+    icp_points: int = field(default=500, metadata=bounds(10, 10**6))
     icp_distance: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
     icp_iterations: int = field(default=20, metadata=bounds(1, 1000))
     tukey_k: float = field(default=0.01, metadata=bounds(1e-5, 1.0))
@@ -62,6 +72,7 @@ class PoseConfig:
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))
     min_fitness: float = field(default=0.8, metadata=bounds(0.0, 1.0))
     max_rmse: float = field(default=0.006, metadata=bounds(0.0, 1.0))
+    depth_noise_coeff: float = field(default=0.0037, metadata=bounds(0.0, 1.0))  # ZED2 HD720
     free_space_margin: float = field(default=0.015, metadata=bounds(0.0, 1.0))
     max_free_space_violation: float = field(default=0.1, metadata=bounds(0.0, 1.0))
     min_points: int = field(default=30, metadata=bounds(3, 10**6))
@@ -70,7 +81,9 @@ class PoseConfig:
 
     def __post_init__(self) -> None:
         if len(self.voxel_sizes) != len(self.max_correspondence):
-            raise ConfigError("PoseConfig.voxel_sizes and max_correspondence must have equal length")
+            raise ConfigError(
+                "PoseConfig.voxel_sizes and max_correspondence must have equal length"
+            )
 
 
 def pose_preset(name: str, **overrides: Any) -> PoseConfig:
@@ -126,8 +139,14 @@ class _ModelData:
                 from scipy.spatial.transform import Rotation
 
                 R = Rotation.from_rotvec(
-                    [[0, 0, 0], [np.pi, 0, 0], [np.pi / 2, 0, 0], [-np.pi / 2, 0, 0],
-                     [0, np.pi / 2, 0], [0, -np.pi / 2, 0]]
+                    [
+                        [0, 0, 0],
+                        [np.pi, 0, 0],
+                        [np.pi / 2, 0, 0],
+                        [-np.pi / 2, 0, 0],
+                        [0, np.pi / 2, 0],
+                        [0, -np.pi / 2, 0],
+                    ]
                 ).as_matrix()
                 T = np.tile(np.eye(4), (6, 1, 1))
                 T[:, :3, :3] = R
@@ -190,10 +209,13 @@ def _inverse(T: NDArray[np.float64]) -> NDArray[np.float64]:
 
 # --- scoring -----------------------------------------------------------------------------------
 def score_pose(
-    model: ObjectModel, points_camera: ArrayLike, T_camera_object: NDArray[np.float64],
-    inlier_distance: float,
+    model: ObjectModel,
+    points_camera: ArrayLike,
+    T_camera_object: NDArray[np.float64],
+    inlier_distance: float | NDArray[np.float64],
 ) -> tuple[float, float, NDArray[np.float64]]:
-    """Fitness, inlier RMSE [m] and per-point distances (N,) [m] of view points to the model."""
+    """Fitness, inlier RMSE [m] and per-point distances (N,) [m] of view points (N, 3) to the
+    posed model; ``inlier_distance`` [m] is one threshold or one per point (N,)."""
     data = _model_data(model)
     p = np.asarray(points_camera, dtype=float)
     Ti = _inverse(np.asarray(T_camera_object, dtype=float))
@@ -204,35 +226,74 @@ def score_pose(
     return fitness, rmse, d
 
 
+def noise_sigma(z: ArrayLike, coeff: float) -> NDArray[np.float64]:
+    """Stereo depth noise [m] at depth z [m]: ``sigma_z = coeff * z^2``, coeff = sigma_d / (f b)."""
+    return coeff * np.asarray(z, dtype=float) ** 2
+
+
 def _subsample(p: NDArray[np.float64], n: int, rng: np.random.Generator) -> NDArray[np.float64]:
     return p if len(p) <= n else p[rng.choice(len(p), n, replace=False)]
 
 
+def _min_depth(frame: RGBDFrame, radius: int) -> NDArray[np.float32]:
+    """(H, W) the nearest depth within ``radius`` px (NaN where none): a model edge a pixel
+    off the silhouette does not count as hiding the background."""
+    key = f"min_depth{radius}"
+    out = frame._cache.get(key)
+    if out is None:
+        import cv2
+
+        d = np.where(frame.valid, frame.depth, np.inf).astype(np.float32)
+        k = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+        out = cv2.erode(d, k)
+        out[~np.isfinite(out)] = np.nan
+        frame._cache[key] = out
+    return out  # type: ignore[return-value]
+
+
+def _violations(
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    T: NDArray[np.float64],
+    frame: RGBDFrame,
+    margin: float,
+    coeff: float = 0.0037,
+) -> NDArray[np.float64]:
+    """(K,) free-space violation of object-frame surface points (M, 3) under poses (K, 4, 4)."""
+    K = frame.intrinsics
+    pc = points @ np.swapaxes(T[:, :3, :3], 1, 2) + T[:, None, :3, 3]  # (K, M, 3)
+    nc = normals @ np.swapaxes(T[:, :3, :3], 1, 2)
+    z = pc[..., 2]
+    vis = (np.einsum("kmi,kmi->km", nc, -pc) > 0) & (z > 1e-3)
+    zs = np.where(vis, z, 1.0)
+    u = np.round(K.fx * pc[..., 0] / zs + K.cx).astype(np.int64)
+    v = np.round(K.fy * pc[..., 1] / zs + K.cy).astype(np.int64)
+    inside = vis & (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
+    near = _min_depth(frame, 2)
+    z_obs = np.full(z.shape, np.nan, np.float32)
+    z_obs[inside] = near[v[inside], u[inside]]
+    ok = np.isfinite(z_obs)
+    # stereo depth noise grows with z^2: allow 3 sigma of it on top
+    tol = margin + 3.0 * noise_sigma(z, coeff)
+    with np.errstate(invalid="ignore"):
+        bad = ok & (z_obs > z + tol)
+    return bad.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
+
+
 def free_space_violation(
-    model: ObjectModel, T_camera_object: NDArray[np.float64], frame: RGBDFrame, margin: float
+    model: ObjectModel,
+    T_camera_object: NDArray[np.float64],
+    frame: RGBDFrame,
+    margin: float,
+    noise_coeff: float = 0.0037,
 ) -> float:
     """Share of the posed model's camera-facing surface points behind which the frame sees
-    something farther away (by more than ``margin`` [m]): the model would hide a surface that
-    is seen, so the pose (or the identity) is wrong. Pixels without depth are not counted."""
+    something farther away (by more than ``margin`` [m] plus 3 sigma of stereo noise): the
+    model would hide a surface that is seen, so the pose (or the identity) is wrong. Pixels
+    without depth are not counted."""
     data = _model_data(model)
-    T = np.asarray(T_camera_object, dtype=float)
-    pc = data.points @ T[:3, :3].T + T[:3, 3]
-    nc = data.normals @ T[:3, :3].T
-    vis = np.einsum("ij,ij->i", nc, -pc) > 0
-    pc = pc[vis & (pc[:, 2] > 1e-3)]
-    if len(pc) == 0:
-        return 1.0
-    K = frame.intrinsics
-    uv = np.round(K.project(pc)).astype(np.int64)
-    inside = (uv[:, 0] >= 0) & (uv[:, 0] < K.width) & (uv[:, 1] >= 0) & (uv[:, 1] < K.height)
-    if not inside.any():
-        return 1.0
-    z_obs = frame.depth[uv[inside, 1], uv[inside, 0]]
-    z_mod = pc[inside, 2]
-    ok = np.isfinite(z_obs)
-    if not ok.any():
-        return 0.0
-    return float(np.mean(z_obs[ok] > z_mod[ok] + margin))
+    T = np.asarray(T_camera_object, dtype=float).reshape(1, 4, 4)
+    return float(_violations(data.points, data.normals, T, frame, margin, noise_coeff)[0])
 
 
 # --- default recipe ----------------------------------------------------------------------------
@@ -251,8 +312,9 @@ def _plane_frame(plane: Plane, points: NDArray[np.float64]) -> NDArray[np.float6
 
 def _plane_hypotheses(
     data: _ModelData, pts: NDArray[np.float64], plane: Plane, cfg: PoseConfig
-) -> NDArray[np.float64]:
-    """(K, 4, 4) T_camera_object hypotheses on the support plane."""
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """(K, 4, 4) T_camera_object hypotheses on the support plane and (K,) the index of the
+    resting pose each comes from."""
     T_cp = _plane_frame(plane, pts)
     q = (pts - T_cp[:3, 3]) @ T_cp[:3, :3]  # view in the plane frame
     cam = -T_cp[:3, 3] @ T_cp[:3, :3]  # camera centre in the plane frame
@@ -278,7 +340,8 @@ def _plane_hypotheses(
         T[:, :3, 3] = Rz @ T_ro[:3, 3]
         T[:, :2, 3] += q.mean(axis=0)[:2] - vis_c[:, :2]
         hyps.append(T_cp @ T)
-    return np.concatenate(hyps)
+    groups = np.concatenate([np.full(len(h), i) for i, h in enumerate(hyps)])
+    return np.concatenate(hyps), groups
 
 
 def _free_hypotheses(data: _ModelData, pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -298,18 +361,34 @@ def _free_hypotheses(data: _ModelData, pts: NDArray[np.float64]) -> NDArray[np.f
 
 
 def _estimate_default(
-    data: _ModelData, pts: NDArray[np.float64], plane: Plane | None, cfg: PoseConfig,
+    data: _ModelData,
+    pts: NDArray[np.float64],
+    plane: Plane | None,
+    cfg: PoseConfig,
     rng: np.random.Generator,
+    frame: RGBDFrame | None,
 ) -> tuple[NDArray[np.float64] | None, str]:
     import open3d as o3d
 
-    hyps = _plane_hypotheses(data, pts, plane, cfg) if plane is not None else \
-        _free_hypotheses(data, pts)
+    if plane is not None:
+        hyps, groups = _plane_hypotheses(data, pts, plane, cfg)
+    else:
+        hyps = _free_hypotheses(data, pts)
+        groups = np.arange(len(hyps))
     q = _subsample(pts, cfg.search_points, rng)
     Ti = _inverse(hyps)
     qo = q @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3]
     cost = data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
-    best = np.argsort(cost)[: cfg.refine_candidates]
+    idx = rng.choice(len(data.points), min(200, len(data.points)), replace=False)
+    sub_p, sub_n = data.points[idx], data.normals[idx]
+    if frame is not None:  # visible-surface agreement: the model must not hide seen surfaces
+        cost = cost + cfg.search_truncation * _violations(
+            sub_p, sub_n, hyps, frame, cfg.free_space_margin, cfg.depth_noise_coeff
+        )
+    # refine the best hypothesis of each resting pose (diverse starts), best resting poses first
+    order = np.argsort(cost)
+    _, first = np.unique(groups[order], return_index=True)
+    best = order[np.sort(first)][: cfg.refine_candidates]
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
     est = o3d.pipelines.registration.TransformationEstimationPointToPlane(
         o3d.pipelines.registration.TukeyLoss(k=cfg.tukey_k)
@@ -321,11 +400,23 @@ def _estimate_default(
             src, data.o3d_cloud(), cfg.icp_distance, Ti[k], est, crit
         )
         if res.fitness > 0:
-            results.append((res.fitness, -res.inlier_rmse, _inverse(np.asarray(res.transformation))))
+            T = _inverse(np.asarray(res.transformation))
+            viol = (
+                0.0
+                if frame is None
+                else float(
+                    _violations(
+                        sub_p, sub_n, T[None], frame, cfg.free_space_margin, cfg.depth_noise_coeff
+                    )[0]
+                )
+            )
+            results.append((round(res.fitness, 2) - viol, -res.inlier_rmse, T))
     if not results:
-        return None, (f"ICP found no model point within {cfg.icp_distance} m of the view from any "
-                      f"of {len(best)} starts: the view does not look like this object")
-    results.sort(key=lambda r: (round(r[0], 2), r[1]), reverse=True)
+        return None, (
+            f"ICP found no model point within {cfg.icp_distance} m of the view from any "
+            f"of {len(best)} starts: the view does not look like this object"
+        )
+    results.sort(key=lambda r: (r[0], r[1]), reverse=True)
     return results[0][2], "ok"
 
 
@@ -345,13 +436,22 @@ def _estimate_thesis(
         for pc in (src_full, tgt_full):
             down = pc.voxel_down_sample(voxel)
             down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * voxel, max_nn=30))
-            f = reg.compute_fpfh_feature(down, o3d.geometry.KDTreeSearchParamHybrid(5 * voxel, 100))
+            param = o3d.geometry.KDTreeSearchParamHybrid(5 * voxel, 100)
+            f = reg.compute_fpfh_feature(down, param)  # type: ignore[call-arg]
             feats.append((down, f))
         (sd, sf), (td, tf) = feats
         if len(sd.points) < 3 or len(td.points) < 3:
             continue
         res = reg.registration_ransac_based_on_feature_matching(
-            sd, td, sf, tf, False, dist, reg.TransformationEstimationPointToPoint(False), 3, [],
+            sd,
+            td,
+            sf,
+            tf,
+            False,
+            dist,
+            reg.TransformationEstimationPointToPoint(False),
+            3,
+            [],
             reg.RANSACConvergenceCriteria(cfg.ransac_iterations, 0.999),
         )
         if res.fitness > 0 and (best is None or res.inlier_rmse < best[0]):
@@ -360,7 +460,9 @@ def _estimate_thesis(
         return None, "RANSAC on FPFH features found no correspondence at any voxel size"
     T = best[1]
     for thr in cfg.icp_thresholds:
-        res = reg.registration_icp(src_full, tgt_full, thr, T, reg.TransformationEstimationPointToPoint())
+        res = reg.registration_icp(
+            src_full, tgt_full, thr, T, reg.TransformationEstimationPointToPoint()
+        )
         T = np.asarray(res.transformation)
     return T, "ok"
 
@@ -392,30 +494,46 @@ def estimate_pose(
     pts = np.asarray(points_camera, dtype=float).reshape(-1, 3)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
 
-    def result(T: NDArray[np.float64] | None, fit: float, rmse: float, ok: bool, why: str) -> PoseEstimate:
-        tf = None if T is None else RigidTransform.from_matrix_projected(T, camera_frame, model.name)
-        return PoseEstimate(tf, fit, rmse, ok, why, cfg.method, time.perf_counter() - t0, model.name)
+    def result(
+        T: NDArray[np.float64] | None, fit: float, rmse: float, ok: bool, why: str
+    ) -> PoseEstimate:
+        tf = (
+            None if T is None else RigidTransform.from_matrix_projected(T, camera_frame, model.name)
+        )
+        return PoseEstimate(
+            tf, fit, rmse, ok, why, cfg.method, time.perf_counter() - t0, model.name
+        )
 
     if len(pts) < cfg.min_points:
-        return result(None, 0.0, float("inf"), False,
-                      f"only {len(pts)} view points (need {cfg.min_points}): nothing to register")
+        return result(
+            None,
+            0.0,
+            float("inf"),
+            False,
+            f"only {len(pts)} view points (need {cfg.min_points}): nothing to register",
+        )
     rng = np.random.default_rng(cfg.seed)
     data = _model_data(model)
     if cfg.method == "thesis":
         T, why = _estimate_thesis(data, pts, cfg, rng)
     else:
-        T, why = _estimate_default(data, pts, plane, cfg, rng)
+        T, why = _estimate_default(data, pts, plane, cfg, rng, frame)
     if T is None or not np.all(np.isfinite(T)):
         return result(None, 0.0, float("inf"), False, why if T is None else "non-finite pose")
-    fit, rmse, _ = score_pose(model, _subsample(pts, cfg.score_points, rng), T, cfg.inlier_distance)
+    sp = _subsample(pts, cfg.score_points, rng)
+    sigma = noise_sigma(sp[:, 2], cfg.depth_noise_coeff)  # the sensor's noise widens the gates
+    fit, rmse, _ = score_pose(model, sp, T, cfg.inlier_distance + 2.0 * sigma)
+    max_rmse = cfg.max_rmse + float(np.median(sigma))
     problems = []
     if fit < cfg.min_fitness:
-        problems.append(f"fitness {fit:.2f} < {cfg.min_fitness:.2f} (share of view points within "
-                        f"{1000 * cfg.inlier_distance:.0f} mm of the model)")
-    if rmse > cfg.max_rmse:
-        problems.append(f"inlier RMSE {1000 * rmse:.1f} mm > {1000 * cfg.max_rmse:.1f} mm")
+        problems.append(
+            f"fitness {fit:.2f} < {cfg.min_fitness:.2f} (share of view points within "
+            f"{1000 * cfg.inlier_distance:.0f} mm + 2 sigma of depth noise of the model)"
+        )
+    if rmse > max_rmse:
+        problems.append(f"inlier RMSE {1000 * rmse:.1f} mm > {1000 * max_rmse:.1f} mm")
     if frame is not None:
-        viol = free_space_violation(model, T, frame, cfg.free_space_margin)
+        viol = free_space_violation(model, T, frame, cfg.free_space_margin, cfg.depth_noise_coeff)
         if viol > cfg.max_free_space_violation:
             problems.append(
                 f"{100 * viol:.0f} % of the model's visible surface would hide surfaces the camera "

@@ -10,12 +10,12 @@ small holes (missing stereo depth) filled by morphology.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mobigrasp.config import bounds
+from mobigrasp.config import bounds, choices
 from mobigrasp.errors import PerceptionError
 from mobigrasp.perception.frame import RGBDFrame
 
@@ -86,7 +86,9 @@ class Segment:
         return int(self.mask.sum())
 
     def with_label(self, label: str, score: float | None = None) -> Segment:
-        return Segment(self.mask, self.score if score is None else score, label, self.bbox, self.plane)
+        return Segment(
+            self.mask, self.score if score is None else score, label, self.bbox, self.plane
+        )
 
 
 class Segmenter(Protocol):
@@ -102,15 +104,25 @@ class TabletopConfig:
     stride: int = field(default=0, metadata=bounds(0, 16))  # 0: auto (grid of ~320 columns)
     plane_threshold: float = field(default=0.012, metadata=bounds(1e-4, 0.2))
     ransac_iterations: int = field(default=256, metadata=bounds(8, 10000))
-    ransac_sample: int = field(default=4000, metadata=bounds(100, 10**6))
+    ransac_sample: int = field(default=2000, metadata=bounds(100, 10**6))
     min_plane_fraction: float = field(default=0.15, metadata=bounds(0.0, 1.0))
     max_tilt_deg: float = field(default=80.0, metadata=bounds(0.0, 90.0))
+    support: Literal["highest", "dominant"] = field(
+        default="highest", metadata=choices("highest", "dominant")
+    )
+    min_support_fraction: float = field(default=0.03, metadata=bounds(0.0, 1.0))
+    min_support_rise: float = field(default=0.1, metadata=bounds(0.0, 10.0))
+    min_support_extent: float = field(default=0.4, metadata=bounds(0.0, 100.0))
+    max_parallel_deg: float = field(default=10.0, metadata=bounds(0.0, 90.0))
+    max_planes: int = field(default=3, metadata=bounds(1, 10))
     min_height: float = field(default=0.015, metadata=bounds(0.0, 1.0))
     max_height: float = field(default=0.45, metadata=bounds(0.0, 5.0))
     max_depth: float = field(default=4.0, metadata=bounds(0.1, 50.0))
     depth_jump: float = field(default=0.04, metadata=bounds(0.001, 1.0))  # relative to depth
     max_base_height: float = field(default=0.06, metadata=bounds(0.0, 1.0))
+    support_cell: float = field(default=0.04, metadata=bounds(1e-3, 1.0))
     attach_distance: float = field(default=0.15, metadata=bounds(0.0, 2.0))
+    min_base_fraction: float = field(default=0.05, metadata=bounds(0.0, 1.0))
     min_area: int = field(default=400, metadata=bounds(1, 10**8))
     close_px: int = field(default=5, metadata=bounds(0, 50))
     seed: int = 0
@@ -120,15 +132,63 @@ def _grid_stride(cfg: TabletopConfig, width: int) -> int:
     return cfg.stride if cfg.stride > 0 else max(1, round(width / 320))
 
 
-def fit_support_plane(
-    points: NDArray[np.floating], cfg: TabletopConfig | None = None
-) -> Plane:
-    """Fit the dominant plane facing the camera to points (N, 3) [m] (NaN rows ignored).
+def _ransac_plane(
+    p: NDArray[np.float64],
+    cfg: TabletopConfig,
+    rng: np.random.Generator,
+    parallel_to: NDArray[np.float64] | None = None,
+) -> tuple[NDArray[np.float64], float] | None:
+    """Best plane (normal (3,), offset) of points (N, 3) facing the camera, optionally within
+    ``max_parallel_deg`` of a given normal; None when no hypothesis qualifies."""
+    if len(p) < 3:
+        return None
+    sub = p[rng.integers(0, len(p), min(cfg.ransac_sample, len(p)))]
+    tri = sub[rng.integers(0, len(sub), size=(cfg.ransac_iterations, 3))]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-9
+    n = n[ok] / norm[ok, None]
+    t0 = tri[ok, 0]
+    ray = t0 / np.linalg.norm(t0, axis=1, keepdims=True)
+    keep = np.abs(np.einsum("ij,ij->i", n, ray)) >= np.cos(np.radians(cfg.max_tilt_deg))
+    if parallel_to is not None:
+        keep &= np.abs(n @ parallel_to) >= np.cos(np.radians(cfg.max_parallel_deg))
+    n, t0 = n[keep], t0[keep]
+    if len(n) == 0:
+        return None
+    d = -np.einsum("ij,ij->i", n, t0)
+    # all hypotheses scored at once; broadcast in float32 rather than a skinny (M, 3) @ (3, K)
+    # product, which multithreaded BLAS runs slower than this
+    s32, n32 = sub.astype(np.float32), n.astype(np.float32)
+    dist = s32[:, 0:1] * n32[:, 0] + s32[:, 1:2] * n32[:, 1] + s32[:, 2:3] * n32[:, 2]
+    dist += d.astype(np.float32)
+    counts = (np.abs(dist) < cfg.plane_threshold).sum(axis=0)
+    best = int(np.argmax(counts))
+    nb, db = n[best], float(d[best])
+    ref = (
+        p if len(p) <= 4 * cfg.ransac_sample else p[rng.integers(0, len(p), 4 * cfg.ransac_sample)]
+    )
+    for _ in range(2):  # least-squares refinement on the inliers (of a larger subsample)
+        inl = ref[np.abs(ref @ nb + db) < cfg.plane_threshold]
+        if len(inl) < 3:
+            break
+        c = inl.mean(axis=0)
+        nb = np.linalg.svd(inl - c, full_matrices=False)[2][2]
+        db = -float(nb @ c)
+    if db < 0:  # the camera (origin) must be above the plane: height(0) = d > 0
+        nb, db = -nb, -db
+    return nb, db
+
+
+def fit_support_plane(points: NDArray[np.floating], cfg: TabletopConfig | None = None) -> Plane:
+    """Fit the support plane facing the camera to points (N, 3) [m] (NaN rows ignored).
 
     Vectorised RANSAC: all hypotheses are scored at once on a random subsample, the best is
     refined by least squares on its inliers. Planes seen edge-on (tilt over ``max_tilt_deg``
-    between normal and viewing ray) are not support planes. Raises PerceptionError when no plane
-    holds ``min_plane_fraction`` of the points.
+    between normal and viewing ray) are not support planes. The dominant plane must hold
+    ``min_plane_fraction`` of the points, else PerceptionError. With ``support="highest"``, planes
+    parallel to it and higher (a table above the floor) holding ``min_support_fraction`` of the
+    points are looked for among the rest, and the highest one is the support.
     """
     cfg = cfg or TabletopConfig()
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -138,43 +198,91 @@ def fit_support_plane(
             f"only {len(p)} points with depth: cannot fit a support plane (is the depth empty?)"
         )
     rng = np.random.default_rng(cfg.seed)
-    sub = p[rng.choice(len(p), min(cfg.ransac_sample, len(p)), replace=False)]
-    tri = sub[rng.integers(0, len(sub), size=(cfg.ransac_iterations, 3))]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    norm = np.linalg.norm(n, axis=1)
-    ok = norm > 1e-9
-    n = n[ok] / norm[ok, None]
-    d = -np.einsum("ij,ij->i", n, tri[ok, 0])
-    ray = tri[ok, 0] / np.linalg.norm(tri[ok, 0], axis=1, keepdims=True)
-    facing = np.abs(np.einsum("ij,ij->i", n, ray)) >= np.cos(np.radians(cfg.max_tilt_deg))
-    n, d = n[facing], d[facing]
-    if len(n) == 0:
+    first = _ransac_plane(p, cfg, rng)
+    if first is None:
         raise PerceptionError("no support plane: every plane hypothesis is seen edge-on")
-    counts = (np.abs(sub @ n.T + d) < cfg.plane_threshold).sum(axis=0)
-    best = int(np.argmax(counts))
-    nb, db = n[best], d[best]
-    for _ in range(2):  # least-squares refinement on the inliers of all points
-        inl = p[np.abs(p @ nb + db) < cfg.plane_threshold]
-        if len(inl) < 3:
-            break
-        c = inl.mean(axis=0)
-        _, _, vt = np.linalg.svd(inl - c, full_matrices=False)
-        nb = vt[2]
-        db = -float(nb @ c)
-    if db < 0:  # the camera (origin) must be above the plane: height(0) = d > 0
-        nb, db = -nb, -db
+    nb, db = first
     frac = float((np.abs(p @ nb + db) < cfg.plane_threshold).mean())
     if frac < cfg.min_plane_fraction:
         raise PerceptionError(
             f"no support plane: the best plane holds {100 * frac:.1f} % of the points (need "
             f"{100 * cfg.min_plane_fraction:.0f} %); is a table in view?"
         )
-    return Plane((float(nb[0]), float(nb[1]), float(nb[2])), float(db), frac)
+    best = (nb, db, frac)
+    if cfg.support == "highest":
+        n0, d0 = nb, db
+        rest = p[(p @ n0 + d0) > cfg.min_support_rise]  # above the dominant plane
+        for _ in range(cfg.max_planes - 1):
+            cand = _ransac_plane(rest, cfg, rng, parallel_to=n0)
+            if cand is None:
+                break
+            n, d = cand
+            inl = np.abs(rest @ n + d) < cfg.plane_threshold
+            f = float(inl.sum()) / len(p)
+            if f < cfg.min_support_fraction:
+                break
+            parallel = abs(float(n @ n0)) >= np.cos(np.radians(cfg.max_parallel_deg))
+            ext = np.percentile(rest[inl], 98, axis=0) - np.percentile(rest[inl], 2, axis=0)
+            # higher = closer to the camera along the normal: smaller offset d; a support is
+            # wide (a box's top is not a table)
+            if (
+                parallel
+                and np.linalg.norm(ext) >= cfg.min_support_extent
+                and d < best[1] - cfg.min_support_rise
+            ):
+                best = (n, d, f)
+            rest = rest[~inl & ((rest @ n + d) > cfg.min_support_rise)]
+    n, d, f = best
+    return Plane((float(n[0]), float(n[1]), float(n[2])), float(d), f)
+
+
+def _over_support(
+    labels: NDArray[np.int32],
+    core: NDArray[np.bool_],
+    h: NDArray[np.float64],
+    cloud: NDArray[np.float32],
+    plane: Plane,
+    cfg: TabletopConfig,
+    n: int,
+) -> NDArray[np.bool_]:
+    """(n + 1,) bool: components whose base (points within ``max_base_height``) stands over
+    the support surface, i.e. mostly over grid cells (``support_cell`` [m], dilated by one)
+    where the plane itself is seen. Drops robot arms and other things reaching down beside
+    the table."""
+    from scipy import ndimage
+
+    z = plane.n
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    y = np.cross(z, x)
+    flat = np.nan_to_num(cloud, nan=0.0).reshape(-1, 3)
+    uv = np.floor(flat @ (np.stack([x, y], axis=1) / cfg.support_cell)).astype(np.int64)
+    on_plane = (np.abs(h) < cfg.plane_threshold).ravel()
+    if not on_plane.any():
+        return np.zeros(n + 1, bool)
+    lo = uv[on_plane].min(axis=0) - 2
+    hi = uv[on_plane].max(axis=0) + 3
+    grid = np.zeros(hi - lo, bool)
+    ij = uv[on_plane] - lo
+    grid[ij[:, 0], ij[:, 1]] = True
+    grid = ndimage.binary_dilation(grid, np.ones((3, 3), bool))
+    base = (core & (h <= cfg.max_base_height)).ravel()
+    lab = labels.ravel()[base]
+    cells = uv[base] - lo
+    inside = np.all((cells >= 0) & (cells < grid.shape), axis=1)
+    ok = np.zeros(len(cells), bool)
+    ok[inside] = grid[cells[inside, 0], cells[inside, 1]]
+    tot = np.bincount(lab, minlength=n + 1)
+    good = np.bincount(lab, weights=ok, minlength=n + 1)
+    return good >= 0.5 * np.maximum(tot, 1)
 
 
 def _attach_floating(
-    labels: NDArray[np.int32], grounded: NDArray[np.bool_], cloud: NDArray[np.float32],
-    plane: Plane, max_dist: float,
+    labels: NDArray[np.int32],
+    grounded: NDArray[np.bool_],
+    cloud: NDArray[np.float32],
+    plane: Plane,
+    max_dist: float,
 ) -> NDArray[np.int32]:
     """Merge components that do not touch the plane (a mug's inside, a handle cut off by a depth
     jump) into the grounded component they border on the grid, when their plane-projected
@@ -183,12 +291,15 @@ def _attach_floating(
     from scipy import ndimage
 
     n = len(grounded) - 1
+    if grounded[1:].all():
+        return labels
     ground_lab = np.where(grounded[labels], labels, 0)
     near = ndimage.grey_dilation(ground_lab, size=(5, 5))
-    flat = np.nan_to_num(plane.project(cloud), nan=0.0).reshape(-1, 3)
     lab_flat = labels.ravel()
+    xyz = np.nan_to_num(cloud, nan=0.0).reshape(-1, 3).astype(np.float64)
     cnt = np.maximum(np.bincount(lab_flat, minlength=n + 1), 1)
-    cent = np.stack([np.bincount(lab_flat, flat[:, i], n + 1) for i in range(3)], 1) / cnt[:, None]
+    cent = np.stack([np.bincount(lab_flat, xyz[:, i], n + 1) for i in range(3)], 1) / cnt[:, None]
+    cent = plane.project(cent)  # projection is affine: the centroid's is the projected centroid
     out = labels.copy()
     for lab in np.flatnonzero(~grounded[1:]) + 1:
         sel = labels == lab
@@ -224,7 +335,11 @@ class TabletopSegmenter:
         cloud = frame.organized_cloud(s)
         z = cloud[..., 2]
         h = np.nan_to_num(plane.height(cloud), nan=-1.0)
-        above = (h > cfg.min_height) & (h < cfg.max_height) & (np.nan_to_num(z, nan=1e9) < cfg.max_depth)
+        above = (
+            (h > cfg.min_height)
+            & (h < cfg.max_height)
+            & (np.nan_to_num(z, nan=1e9) < cfg.max_depth)
+        )
         # depth discontinuities break components: relative jump to any 4-neighbour
         # (NaN neighbours compare False: missing depth is not a discontinuity)
         jump = np.zeros_like(above)
@@ -241,10 +356,10 @@ class TabletopSegmenter:
             return []
         min_cells = max(1, cfg.min_area // (s * s))
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
-        hmin = np.full(n + 1, np.inf)
-        np.minimum.at(hmin, labels[core], h[core])
-        grounded = hmin <= cfg.max_base_height
+        low = np.bincount(labels[core & (h <= cfg.max_base_height)], minlength=n + 1)
+        grounded = low >= cfg.min_base_fraction * np.maximum(sizes, 1)
         grounded[0] = False
+        grounded &= _over_support(labels, core, h, cloud, plane, cfg, n)
         labels = _attach_floating(labels, grounded, cloud, plane, cfg.attach_distance)
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
         keep = np.flatnonzero((sizes >= min_cells) & grounded)

@@ -15,8 +15,19 @@ from mobigrasp.perception.segmentation import Segment
 
 __all__ = ["choose_target", "draw_overlay"]
 
-_COLORS = np.array([[230, 25, 75], [60, 180, 75], [0, 130, 200], [245, 130, 48], [145, 30, 180],
-                    [70, 240, 240], [240, 50, 230], [210, 245, 60]], dtype=np.uint8)
+_COLORS = np.array(
+    [
+        [230, 25, 75],
+        [60, 180, 75],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 240, 240],
+        [240, 50, 230],
+        [210, 245, 60],
+    ],
+    dtype=np.uint8,
+)
 
 
 def draw_overlay(
@@ -41,8 +52,16 @@ def draw_overlay(
         u0, v0, u1, v1 = seg.bbox
         c = tuple(int(x) for x in col)
         cv2.rectangle(img, (u0, v0), (u1 - 1, v1 - 1), c, 1)
-        cv2.putText(img, f"{i}: {seg.label} {seg.score:.2f}", (u0, max(v0 - 4, 10)),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, c, 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            f"{i}: {seg.label} {seg.score:.2f}",
+            (u0, max(v0 - 4, 10)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            c,
+            1,
+            cv2.LINE_AA,
+        )
         if i < len(model_points) and model_points[i] is not None:
             uv = np.round(K.project(model_points[i])).astype(int)  # type: ignore[arg-type]
             ok = (uv[:, 0] >= 0) & (uv[:, 0] < K.width) & (uv[:, 1] >= 0) & (uv[:, 1] < K.height)
@@ -50,8 +69,16 @@ def draw_overlay(
     for j, T in enumerate(grasps):
         w = grasp_width[j] if j < len(grasp_width) else 0.08
         o, ax, cl = T[:3, 3], T[:3, 0], T[:3, 1]
-        pts = np.array([o - ax * 0.06, o - ax * 0.02, o - ax * 0.02 + cl * w / 2,
-                        o + cl * w / 2, o - ax * 0.02 - cl * w / 2, o - cl * w / 2])
+        pts = np.array(
+            [
+                o - ax * 0.06,
+                o - ax * 0.02,
+                o - ax * 0.02 + cl * w / 2,
+                o + cl * w / 2,
+                o - ax * 0.02 - cl * w / 2,
+                o - cl * w / 2,
+            ]
+        )
         if np.any(pts[:, 2] <= 0):
             continue
         uv = np.round(K.project(pts)).astype(int)
@@ -100,9 +127,13 @@ def choose_target(
         try:
             k = int(answer)
         except ValueError:
-            raise PerceptionError(f"answer {answer!r} is not a detection number; {listing}") from None
+            raise PerceptionError(
+                f"answer {answer!r} is not a detection number; {listing}"
+            ) from None
         return choose_target(segments, index=k)
     if len(segments) == 1:
         return 0
-    raise PerceptionError(f"{len(segments)} detections and no target given (name, index or "
-                          f"interactive); detections: {listing}")
+    raise PerceptionError(
+        f"{len(segments)} detections and no target given (name, index or "
+        f"interactive); detections: {listing}"
+    )

@@ -49,7 +49,7 @@ def load_frame(
     depth_scale: float | None = None,
     frame: str = "camera",
 ) -> RGBDFrame:
-    """Load a frame folder: ``color.png`` (or .jpg), ``depth.png`` or ``depth.npy``, ``camera.json``.
+    """Load a frame folder: ``color.png`` (or .jpg), ``depth.png`` / ``depth.npy``, ``camera.json``.
 
     Args:
         directory: folder holding the three files.
@@ -67,7 +67,7 @@ def load_frame(
     if color is None:
         raise PerceptionError(f"frame folder {d} has no color.png / color.jpg / rgb.png")
     bgr = _read_image(color, cv2.IMREAD_COLOR)
-    rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    rgb = np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
     if (d / "depth.npy").exists():
         depth = np.load(d / "depth.npy", allow_pickle=False).astype(np.float32)
     elif (d / "depth.png").exists():
@@ -80,7 +80,9 @@ def load_frame(
         if depth_scale is None:
             import json
 
-            depth_scale = float(json.loads((d / "camera.json").read_text()).get("depth_scale_m", 1e-3))
+            depth_scale = float(
+                json.loads((d / "camera.json").read_text()).get("depth_scale_m", 1e-3)
+            )
         depth = raw.astype(np.float32) * np.float32(depth_scale)
     else:
         raise PerceptionError(f"frame folder {d} has no depth.png (uint16 mm) or depth.npy (m)")
@@ -98,8 +100,11 @@ def save_frame(frame: RGBDFrame, directory: str | Path) -> Path:
     cv2.imwrite(str(d / "color.png"), cv2.cvtColor(np.asarray(frame.rgb), cv2.COLOR_RGB2BGR))
     mm = np.nan_to_num(np.asarray(frame.depth, dtype=np.float64) * 1000.0, nan=0.0)
     cv2.imwrite(str(d / "depth.png"), np.clip(np.round(mm), 0, 65535).astype(np.uint16))
-    info = {**frame.intrinsics.to_dict(), "depth_scale_m": 0.001,
-            "depth_encoding": "uint16 millimetres, 0 = no measurement"}
+    info = {
+        **frame.intrinsics.to_dict(),
+        "depth_scale_m": 0.001,
+        "depth_encoding": "uint16 millimetres, 0 = no measurement",
+    }
     (d / "camera.json").write_text(json.dumps(info, indent=2))
     return d
 
@@ -138,10 +143,11 @@ def _import_sdk(module: str, extra: str, what: str) -> Any:
 
 
 class RealSenseSource:
-    """An Intel RealSense camera through pyrealsense2 (extra ``realsense``); depth aligned to colour."""
+    """An Intel RealSense camera via pyrealsense2 (extra ``realsense``), depth aligned to colour."""
 
-    def __init__(self, width: int = 640, height: int = 480, fps: int = 30,
-                 frame: str = "camera") -> None:
+    def __init__(
+        self, width: int = 640, height: int = 480, fps: int = 30, frame: str = "camera"
+    ) -> None:
         rs = _import_sdk("pyrealsense2", "realsense", "RealSense")
         self._rs = rs
         self.frame = frame
@@ -183,7 +189,9 @@ class ZedSource:
         calib = self._cam.get_camera_information().camera_configuration.calibration_parameters
         left = calib.left_cam
         res = self._cam.get_camera_information().camera_configuration.resolution
-        self.intrinsics = CameraIntrinsics(left.fx, left.fy, left.cx, left.cy, res.width, res.height)
+        self.intrinsics = CameraIntrinsics(
+            left.fx, left.fy, left.cx, left.cy, res.width, res.height
+        )
         self._image, self._depth = sl.Mat(), sl.Mat()
 
     def read(self) -> RGBDFrame:
@@ -198,4 +206,3 @@ class ZedSource:
 
     def close(self) -> None:
         self._cam.close()
-

@@ -1,5 +1,11 @@
 """Kinematics and IK, grasp choice, base placement, Cartesian paths, timing, collision checks."""
 
+from mobigrasp.planning.arm_motion import (
+    ArmMotionConfig,
+    arm_motion_energy,
+    arm_trajectory,
+    transfer_to_pregrasp,
+)
 from mobigrasp.planning.base_path import BasePath, BaseSegment, plan_base_path, rect_overlap
 from mobigrasp.planning.base_placement import (
     BasePlacementConfig,
@@ -35,45 +41,55 @@ from mobigrasp.planning.grasp_choice import (
 from mobigrasp.planning.kinematics import ArmKinematics, ur10_kinematics, wrap_to_pi
 from mobigrasp.planning.model import PlanningModel, dora_planning_model
 from mobigrasp.planning.timing import JointTrajectory, concatenate, time_joint_move, time_path
+from mobigrasp.planning.tracking import DLSConfig, dls_ik, dls_step, pose_error, track_poses
 
 __all__ = [
     "ArmKinematics",
+    "ArmMotionConfig",
     "BasePath",
     "BasePlacementConfig",
     "BaseSegment",
-    "EnergyModel",
-    "MotionPlan",
-    "arm_energy",
-    "base_energy",
-    "candidate_base_poses",
-    "gravity_torques",
-    "plan_base_path",
-    "plan_motion",
-    "rect_overlap",
     "Box",
     "CartesianConfig",
     "CollisionConfig",
+    "DLSConfig",
+    "EnergyModel",
     "GraspChoice",
     "GraspChoiceConfig",
     "GraspPath",
     "GraspRecord",
     "JointTrajectory",
+    "MotionPlan",
     "PlanningModel",
     "Scene",
+    "arm_energy",
+    "arm_motion_energy",
+    "arm_trajectory",
+    "base_energy",
+    "candidate_base_poses",
     "check_configurations",
     "check_hand_poses",
     "choose_grasp",
     "concatenate",
+    "dls_ik",
+    "dls_step",
     "dora_planning_model",
     "explain_lines",
     "follow_line",
+    "gravity_torques",
     "hand_boxes",
     "line_poses",
+    "plan_base_path",
     "plan_grasp_path",
+    "plan_motion",
+    "pose_error",
     "pregrasp_pose",
+    "rect_overlap",
     "robot_body_box",
     "time_joint_move",
     "time_path",
+    "track_poses",
+    "transfer_to_pregrasp",
     "ur10_kinematics",
     "wrap_to_pi",
 ]

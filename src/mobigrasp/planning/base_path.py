@@ -4,7 +4,8 @@ The base turns on the spot and drives straight (forwards or backwards), never si
 go through a small visibility graph: start, goal, a staging point on each one's heading line
 (so the base can leave and arrive along its own heading where turning on the spot near the
 table is not possible) and the four corners of the table grown by the footprint's
-circumscribed radius (where turning on the spot is always free). Every drive is checked as the
+circumscribed radius (where turning on the spot is free of the table). The footprint may be
+kept inside a rectangular room as well. Every drive is checked as the
 exact swept rectangle of the footprint against the table rectangle, every turn by footprint
 rectangles at 5 degree steps. Timing: trapezoidal speed profiles under the base's limits.
 """
@@ -12,6 +13,7 @@ rectangles at 5 degree steps. Timing: trapezoidal speed profiles under the base'
 from __future__ import annotations
 
 import heapq
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,8 +31,9 @@ def _wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
-def rect_overlap(c1: ArrayLike, yaw1: float, h1: ArrayLike, c2: ArrayLike, yaw2: float,
-                 h2: ArrayLike) -> bool:
+def rect_overlap(
+    c1: ArrayLike, yaw1: float, h1: ArrayLike, c2: ArrayLike, yaw2: float, h2: ArrayLike
+) -> bool:
     """True when two oriented rectangles (centre (2,), yaw, half sizes (2,)) overlap (SAT)."""
     c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
     h1, h2 = np.asarray(h1, float), np.asarray(h2, float)
@@ -100,13 +103,39 @@ class BasePath:
         return np.array([self.segments[0].start] + [s.end for s in self.segments])
 
 
+def _rect_inside(
+    c: FloatArray, yaw: float, h: FloatArray, room: tuple[float, float, float, float]
+) -> bool:
+    R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    corners = c + (np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]]) * h) @ R.T
+    x0, x1, y0, y1 = room
+    return bool(
+        np.all(
+            (corners[:, 0] >= x0)
+            & (corners[:, 0] <= x1)
+            & (corners[:, 1] >= y0)
+            & (corners[:, 1] <= y1)
+        )
+    )
+
+
 class _Checker:
-    def __init__(self, table_c: FloatArray, table_yaw: float, table_h: FloatArray,
-                 base: MiR200Spec, margin: float) -> None:
+    def __init__(
+        self,
+        table_c: FloatArray,
+        table_yaw: float,
+        table_h: FloatArray,
+        base: MiR200Spec,
+        margin: float,
+        room: tuple[float, float, float, float] | None = None,
+    ) -> None:
         self.c, self.yaw, self.h = table_c, table_yaw, table_h + margin
         self.fh = np.array([base.length / 2.0, base.width / 2.0])
+        self.room = room
 
     def pose_free(self, p: FloatArray, yaw: float) -> bool:
+        if self.room is not None and not _rect_inside(p, yaw, self.fh, self.room):
+            return False
         return not rect_overlap(p, yaw, self.fh, self.c, self.yaw, self.h)
 
     def turn_free(self, p: FloatArray, yaw0: float, yaw1: float) -> bool:
@@ -121,7 +150,10 @@ class _Checker:
             return True
         yaw = float(np.arctan2(v[1], v[0]))
         half = np.array([L / 2.0 + self.fh[0], self.fh[1]])
-        return not rect_overlap((p + q) / 2.0, yaw, half, self.c, self.yaw, self.h)
+        mid = (p + q) / 2.0
+        if self.room is not None and not _rect_inside(mid, yaw, half, self.room):
+            return False
+        return not rect_overlap(mid, yaw, half, self.c, self.yaw, self.h)
 
 
 def _heading_for(p: FloatArray, q: FloatArray, yaw_now: float) -> tuple[float, float]:
@@ -144,6 +176,7 @@ def plan_base_path(
     *,
     margin: float = 0.05,
     w_rotation: float = 0.2,
+    room: tuple[float, float, float, float] | None = None,
 ) -> BasePath:
     """Shortest rotate-drive-rotate path around one table (world frame, planar).
 
@@ -152,6 +185,7 @@ def plan_base_path(
         table_center: (2,) [m]; table_yaw [rad]; table_half: (2,) half sizes [m].
         margin: clearance kept from the table [m].
         w_rotation: cost per radian turned, in metres (turns are not free).
+        room: (x_min, x_max, y_min, y_max) [m] the footprint must stay in, or None.
 
     Raises:
         PlanningError: start or goal collide with the table, or no path is found.
@@ -161,10 +195,12 @@ def plan_base_path(
     g = np.asarray(goal, dtype=float).reshape(3)
     tc = np.asarray(table_center, dtype=float).reshape(2)
     th = np.asarray(table_half, dtype=float).reshape(2)
-    chk = _Checker(tc, float(table_yaw), th, b, margin)
+    chk = _Checker(tc, float(table_yaw), th, b, margin, room)
     for name, p in (("start", s), ("goal", g)):
         if not chk.pose_free(p[:2], float(p[2])):
-            raise PlanningError(f"base {name} pose {np.round(p, 3)} overlaps the table")
+            raise PlanningError(
+                f"base {name} pose {np.round(p, 3)} overlaps the table or leaves the room"
+            )
     if np.linalg.norm(g[:2] - s[:2]) < 1e-6:
         d = _wrap(g[2] - s[2])
         if abs(d) < 1e-9:
@@ -175,8 +211,9 @@ def plan_base_path(
         return BasePath((BaseSegment("rotate", tuple(s), tuple(g), d, t, pk),))  # type: ignore[arg-type]
     R = float(np.hypot(*chk.fh)) + margin + 1e-3
     Rt = np.array([[np.cos(table_yaw), -np.sin(table_yaw)], [np.sin(table_yaw), np.cos(table_yaw)]])
-    corners = [tc + Rt @ (np.array(sg) * (th + margin + R)) for sg in
-               ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    corners = [
+        tc + Rt @ (np.array(sg) * (th + margin + R)) for sg in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+    ]
 
     def staging(p: FloatArray) -> list[FloatArray]:
         # only where the base cannot turn freely on the spot (turns at graph nodes are not
@@ -237,15 +274,17 @@ def plan_base_path(
                 dist[j], prev[j] = d0 + c, i
                 heapq.heappush(heap, (d0 + c, j))
     if not np.isfinite(dist[1]):
-        raise PlanningError(f"no collision-free base path from {np.round(s, 3)} to "
-                            f"{np.round(g, 3)} around the table")
+        raise PlanningError(
+            f"no collision-free base path from {np.round(s, 3)} to "
+            f"{np.round(g, 3)} around the table"
+        )
     order = [1]
     while order[-1] != 0:
         order.append(int(prev[order[-1]]))
     segments: list[BaseSegment] = []
     yaw = float(s[2])
     ids = list(reversed(order))
-    for i, j in zip(ids[:-1], ids[1:]):
+    for i, j in itertools.pairwise(ids):
         p, q = nodes[i], nodes[j]
         if i == 0 or j == 1:
             h = chosen_heading[(i, j)]

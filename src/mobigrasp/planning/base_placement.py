@@ -1,8 +1,9 @@
 """Whole-body plans: grasp from where the base stands, or move the base only as much as needed.
 
 :func:`plan_motion` first tries the current base pose. When no grasp passes there, it samples
-base poses along the table's edges (facing the table, or side-on in both directions, at a few
-stand-off distances), orders them by the base travel they need, and runs the full grasp choice
+base poses along the table's edges (facing the table or the object, or side-on, at a few
+stand-off distances) and on the straight line from the base towards the object, orders them
+by the base travel they need, and runs the full grasp choice
 from each, keeping the one with the lowest total cost (``w_base`` x base travel + the grasp's
 arm, quality and physics terms). Candidates whose base travel alone costs more than the best
 total so far are skipped (branch and bound), so the base moves only as far as it must. The
@@ -21,12 +22,13 @@ from mobigrasp.config import bounds
 from mobigrasp.errors import PlanningError
 from mobigrasp.geometry import RigidTransform
 from mobigrasp.grasping.grasp_set import GraspSet
+from mobigrasp.planning.arm_motion import ArmMotionConfig, arm_motion_energy, arm_trajectory
 from mobigrasp.planning.base_path import BasePath, _Checker, plan_base_path
 from mobigrasp.planning.collision import Box, Scene, check_configurations
-from mobigrasp.planning.energy import EnergyModel, arm_energy, base_energy
+from mobigrasp.planning.energy import EnergyModel, base_energy
 from mobigrasp.planning.grasp_choice import GraspChoice, GraspChoiceConfig, choose_grasp
 from mobigrasp.planning.model import PlanningModel
-from mobigrasp.planning.timing import JointTrajectory, concatenate, time_joint_move, time_path
+from mobigrasp.planning.timing import JointTrajectory
 from mobigrasp.robot.protocol import planar_pose_matrix
 
 __all__ = ["BasePlacementConfig", "MotionPlan", "candidate_base_poses", "plan_motion"]
@@ -69,7 +71,9 @@ class MotionPlan:
         base_start, base_goal: (x [m], y [m], yaw [rad]) in the world frame.
         base_path: rotate/drive segments from start to goal (empty when the base stays).
         grasp: the chosen grasp, in the goal base frame, with its joint paths and records.
-        arm: timed arm trajectory: to the pre-grasp, approach, lift, retreat (one piece).
+        arm: timed arm trajectory: to the pre-grasp (directly, or ``retract`` up, ``to_via``
+            above the pre-grasp and down when the direct move would collide), approach, lift,
+            retreat (one piece).
         arm_pieces: where each piece starts in ``arm.times`` (name -> index).
         base_distance: [m] driven; base_rotation: [rad] turned.
         arm_joint_travel: [rad] sum over joints of |dq| along the whole arm trajectory.
@@ -98,6 +102,26 @@ class MotionPlan:
     def energy(self) -> float:
         return self.energy_base + self.energy_arm
 
+    def arm_segment(self, first: str, last: str | None = None) -> JointTrajectory:
+        """The arm trajectory from piece ``first`` through piece ``last`` (default ``first``),
+        times restarted at 0: for execution with gripper actions in between, e.g.
+        ``arm_segment(next(iter(arm_pieces)), "approach")``, close, ``arm_segment("lift",
+        "retreat")``.
+        """
+        names = list(self.arm_pieces)
+        last = last or first
+        for n in (first, last):
+            if n not in self.arm_pieces:
+                raise PlanningError(f"no arm piece {n!r}; pieces: {', '.join(names)}")
+        i0, i1 = names.index(first), names.index(last)
+        if i1 < i0:
+            raise PlanningError(f"arm piece {last!r} comes before {first!r}")
+        k0 = self.arm_pieces[first]
+        k1 = self.arm_pieces[names[i1 + 1]] if i1 + 1 < len(names) else len(self.arm.times) - 1
+        sl = slice(k0, k1 + 1)
+        t = self.arm.times[sl] - self.arm.times[k0]
+        return JointTrajectory(t, self.arm.q[sl], self.arm.qd[sl], self.arm.qdd[sl])
+
     @property
     def T_world_base_goal(self) -> RigidTransform:
         return RigidTransform(planar_pose_matrix(*self.base_goal), "world", "base")
@@ -105,11 +129,16 @@ class MotionPlan:
     def summary(self) -> dict[str, float | int | str]:
         """The plan's figures as a flat dict (for logs and experiment tables)."""
         return {
-            "grasp_index": self.grasp.index, "rule": self.grasp.rule,
-            "base_distance_m": self.base_distance, "base_rotation_rad": self.base_rotation,
-            "arm_joint_travel_rad": self.arm_joint_travel, "energy_base_J": self.energy_base,
-            "energy_arm_J": self.energy_arm, "energy_J": self.energy,
-            "duration_s": self.duration, "cost": self.cost,
+            "grasp_index": self.grasp.index,
+            "rule": self.grasp.rule,
+            "base_distance_m": self.base_distance,
+            "base_rotation_rad": self.base_rotation,
+            "arm_joint_travel_rad": self.arm_joint_travel,
+            "energy_base_J": self.energy_base,
+            "energy_arm_J": self.energy_arm,
+            "energy_J": self.energy,
+            "duration_s": self.duration,
+            "cost": self.cost,
         }
 
 
@@ -121,44 +150,121 @@ def _table_frame(table: Box) -> tuple[FloatArray, float, FloatArray]:
 
 
 def candidate_base_poses(
-    table: Box, model: PlanningModel, config: BasePlacementConfig | None = None
+    table: Box,
+    model: PlanningModel,
+    config: BasePlacementConfig | None = None,
+    target_xy: ArrayLike | None = None,
 ) -> FloatArray:
     """Base poses (K, 3) (x, y, yaw) along the table's edges, free of the table and in the room.
 
     On each edge: facing the table (base x towards it) and side-on both ways, at each
-    stand-off, every ``spacing`` metres along the edge.
+    stand-off, every ``spacing`` metres along the edge; with ``target_xy`` (2,) [m] also facing
+    the object (kept where the footprint clears the table).
     """
     cfg = config or BasePlacementConfig()
     c, yaw_t, h = _table_frame(table)
     L2, W2 = model.base.length / 2.0, model.base.width / 2.0
     Rt = np.array([[np.cos(yaw_t), -np.sin(yaw_t)], [np.sin(yaw_t), np.cos(yaw_t)]])
+    target = None if target_xy is None else np.asarray(target_xy, dtype=float).reshape(2)
     out = []
     for normal, tangent, depth, half_len in (
-        ((1, 0), (0, 1), h[0], h[1]), ((-1, 0), (0, 1), h[0], h[1]),
-        ((0, 1), (1, 0), h[1], h[0]), ((0, -1), (1, 0), h[1], h[0]),
+        ((1, 0), (0, 1), h[0], h[1]),
+        ((-1, 0), (0, 1), h[0], h[1]),
+        ((0, 1), (1, 0), h[1], h[0]),
+        ((0, -1), (1, 0), h[1], h[0]),
     ):
         n_t, t_t = np.asarray(normal, float), np.asarray(tangent, float)
         face = float(np.arctan2(-n_t[1], -n_t[0]))  # base x pointing into the table
         m = int(np.floor((half_len + cfg.overhang) / cfg.spacing))
         for u in np.arange(-m, m + 1) * cfg.spacing:
-            for yaw_local, half_depth in ((face, L2), (face + np.pi / 2, W2), (face - np.pi / 2, W2)):
+            for yaw_local, half_depth in (
+                (face, L2),
+                (face + np.pi / 2, W2),
+                (face - np.pi / 2, W2),
+            ):
                 for s in cfg.standoffs:
                     p_local = n_t * (depth + half_depth + s) + t_t * u
                     out.append([*(c + Rt @ p_local), yaw_local + yaw_t])
+            if target is not None:
+                for s in cfg.standoffs:
+                    p = c + Rt @ (n_t * (depth + L2 + s) + t_t * u)
+                    out.append([*p, float(np.arctan2(*(target - p)[::-1]))])
     P = np.array(out)
     chk = _Checker(c, yaw_t, h, model.base, 0.0)
     keep = np.array([chk.pose_free(p[:2], float(p[2])) for p in P])
     if cfg.room is not None:
         x0, x1, y0, y1 = cfg.room
         r = np.hypot(L2, W2)
-        keep &= (P[:, 0] - r >= x0) & (P[:, 0] + r <= x1) & (P[:, 1] - r >= y0) & (P[:, 1] + r <= y1)
+        keep &= (
+            (P[:, 0] - r >= x0) & (P[:, 0] + r <= x1) & (P[:, 1] - r >= y0) & (P[:, 1] + r <= y1)
+        )
     P = P[keep]
     P[:, 2] = (P[:, 2] + np.pi) % (2 * np.pi) - np.pi
     return P
 
 
-def _refuse_impossible(grasps: GraspSet, table: Box, cfg: BasePlacementConfig,
-                       model: PlanningModel) -> None:
+def _arm_clear_while_driving(
+    model: PlanningModel,
+    q0: FloatArray,
+    w0: float,
+    world: Scene,
+    path: BasePath,
+    cfg: BasePlacementConfig,
+) -> str:
+    """ "" or why the arm, held at ``q0`` while the base drives, would hit the table or objects.
+
+    Checked at every end of every base segment (the goal included): the base footprint's own
+    clearance is the path planner's job, this covers the arm reaching beyond the footprint.
+    """
+    wp = path.waypoints
+    for x, y, yaw in wp[1:]:
+        T_wb = planar_pose_matrix(float(x), float(y), float(yaw))
+        scene = world.moved(np.linalg.inv(T_wb), "base")
+        ok, why = check_configurations(model, q0, w0, scene, cfg.grasp.collision)
+        if not ok[0]:
+            return (
+                f"with the arm held at its current joints while driving, at base pose "
+                f"({x:.2f}, {y:.2f}, {yaw:.2f}) {why[0]}; tuck the arm first"
+            )
+    return ""
+
+
+def _line_candidates(
+    start: FloatArray,
+    centre: FloatArray,
+    table: Box,
+    model: PlanningModel,
+    cfg: BasePlacementConfig,
+) -> FloatArray:
+    """Poses on the straight line from the start towards the object, every ``spacing`` metres,
+    keeping the start heading or facing the object: driving straight in and stopping as soon as
+    the arm reaches is often the least base motion."""
+    d = centre[:2] - start[:2]
+    dist = float(np.linalg.norm(d))
+    if dist < 1e-6:
+        return np.zeros((0, 3))
+    face = float(np.arctan2(d[1], d[0]))
+    t = np.arange(cfg.spacing, dist, cfg.spacing)
+    pts = start[:2] + t[:, None] * d / dist
+    out = np.array([[*p, y] for p in pts for y in (float(start[2]), face)]).reshape(-1, 3)
+    c, yaw_t, h = _table_frame(table)
+    chk = _Checker(c, yaw_t, h, model.base, 0.0)
+    keep = np.array([chk.pose_free(p[:2], float(p[2])) for p in out], dtype=bool)
+    if cfg.room is not None and len(out):
+        x0, x1, y0, y1 = cfg.room
+        r = np.hypot(model.base.length / 2.0, model.base.width / 2.0)
+        keep &= (
+            (out[:, 0] - r >= x0)
+            & (out[:, 0] + r <= x1)
+            & (out[:, 1] - r >= y0)
+            & (out[:, 1] + r <= y1)
+        )
+    return out[keep]
+
+
+def _refuse_impossible(
+    grasps: GraspSet, table: Box, cfg: BasePlacementConfig, model: PlanningModel
+) -> None:
     centre = np.median(grasps.centers, axis=0)
     if cfg.room is not None:
         x0, x1, y0, y1 = cfg.room
@@ -177,35 +283,9 @@ def _refuse_impossible(grasps: GraspSet, table: Box, cfg: BasePlacementConfig,
     reach = abs(model.kin.a[1]) + abs(model.kin.a[2]) + float(model.gripper.tcp_depth(0.0))
     top = model.T_base_arm[2, 3] + model.kin.d[0] + reach
     if centre[2] > top:
-        raise PlanningError(f"the object at z = {centre[2]:.2f} m is above the arm's reach "
-                            f"(about {top:.2f} m)")
-
-
-def _arm_trajectory(model: PlanningModel, choice: GraspChoice, q0: FloatArray, scene: Scene,
-                    cfg: BasePlacementConfig) -> tuple[JointTrajectory, dict[str, int], list[str]]:
-    kin = model.kin
-    parts = {"to_pregrasp": time_joint_move(kin, q0, choice.path.q_pregrasp, dt=cfg.dt)}
-    for name, seg in choice.path.segments.items():
-        parts[name] = time_path(kin, seg, dt=cfg.dt)
-    notes = []
-    ok, why = check_configurations(model, parts["to_pregrasp"].q, choice.width_open, scene,
-                                   cfg.grasp.collision)
-    if not ok.all():
-        notes.append(f"the joint move to the pre-grasp collides ({why[int(np.argmin(ok))]}); "
-                     "add a via point before executing")
-    starts, k = {}, 0
-    for name, p in parts.items():
-        starts[name] = k  # concatenate() drops each later part's first (joining) sample
-        k += len(p.times) - 1
-    return concatenate(list(parts.values())), starts, notes
-
-
-def _arm_energy(model: PlanningModel, arm: JointTrajectory, starts: dict[str, int],
-                em: EnergyModel) -> float:
-    """Gravity work along the arm trajectory; the payload rides from the lift on."""
-    k = starts["lift"]
-    return (arm_energy(model.kin, arm.q[: k + 1], em.gripper_mass)
-            + arm_energy(model.kin, arm.q[k:], em.gripper_mass + em.payload))
+        raise PlanningError(
+            f"the object at z = {centre[2]:.2f} m is above the arm's reach (about {top:.2f} m)"
+        )
 
 
 def plan_motion(
@@ -235,7 +315,9 @@ def plan_motion(
     """
     cfg = config or BasePlacementConfig()
     if grasps_world.frame != "world":
-        raise PlanningError(f"plan_motion needs grasps in frame 'world', got '{grasps_world.frame}'")
+        raise PlanningError(
+            f"plan_motion needs grasps in frame 'world', got '{grasps_world.frame}'"
+        )
     if table.frame != "world":
         raise PlanningError(f"plan_motion needs the table in frame 'world', got '{table.frame}'")
     if len(grasps_world) == 0:
@@ -243,16 +325,18 @@ def plan_motion(
     _refuse_impossible(grasps_world, table, cfg, model)
     start = np.asarray(base_pose, dtype=float).reshape(3)
     q0 = np.asarray(q_current, dtype=float).reshape(6)
-    world = Scene(table=table, obstacles=np.zeros((0, 3)) if obstacles_world is None
-                  else obstacles_world, frame="world")
+    pts = np.zeros((0, 3)) if obstacles_world is None else np.asarray(obstacles_world, float)
+    world = Scene(table=table, obstacles=pts, frame="world")
     tc, tyaw, th = _table_frame(table)
+    w0 = model.gripper.max_width if width_current is None else float(width_current)
 
     def attempt(pose: FloatArray, est: float) -> tuple[GraspChoice, Scene]:
         T_wb = RigidTransform(planar_pose_matrix(*pose), "world", "base")
         scene = world.moved(T_wb.inverse().matrix, "base")
         g = grasps_world.transformed(T_wb.inverse())
-        return choose_grasp(g, model, q0, scene, width_current=width_current,
-                            config=cfg.grasp, base_distance=est), scene
+        return choose_grasp(
+            g, model, q0, scene, width_current=width_current, config=cfg.grasp, base_distance=est
+        ), scene
 
     best: tuple[float, FloatArray, GraspChoice, Scene, BasePath] | None = None
     errors: list[str] = []
@@ -261,15 +345,21 @@ def plan_motion(
         best = (choice.cost, start, choice, scene, BasePath(()))
     except PlanningError as e:
         errors.append(f"from the current pose: {e}")
-        cands = candidate_base_poses(table, model, cfg)
+        centre = np.median(grasps_world.centers, axis=0)
+        cands = np.concatenate(
+            [
+                candidate_base_poses(table, model, cfg, centre[:2]),
+                _line_candidates(start, centre, table, model, cfg),
+            ]
+        )
         yaw_d = np.abs((cands[:, 2] - start[2] + np.pi) % (2 * np.pi) - np.pi)
         est = np.linalg.norm(cands[:, :2] - start[:2], axis=1) + cfg.w_rotation * yaw_d
         # cheap reach filter: the grasps' centre within the arm's horizontal reach
-        centre = np.median(grasps_world.centers, axis=0)
         mount = model.T_base_arm[:2, 3]
         c, s = np.cos(cands[:, 2]), np.sin(cands[:, 2])
-        arm_xy = cands[:, :2] + np.stack([c * mount[0] - s * mount[1],
-                                          s * mount[0] + c * mount[1]], axis=1)
+        arm_xy = cands[:, :2] + np.stack(
+            [c * mount[0] - s * mount[1], s * mount[0] + c * mount[1]], axis=1
+        )
         reach = abs(model.kin.a[1]) + abs(model.kin.a[2]) + float(model.gripper.tcp_depth(0.0))
         near = np.linalg.norm(arm_xy - centre[:2], axis=1) <= reach
         order = [i for i in np.argsort(est, kind="stable") if near[i]]
@@ -283,11 +373,25 @@ def plan_motion(
             tried += 1
             try:
                 choice, scene = attempt(cands[i], float(est[i]))
-                path = plan_base_path(start, cands[i], tc, tyaw, th, model.base,
-                                      margin=cfg.margin, w_rotation=cfg.w_rotation)
+                path = plan_base_path(
+                    start,
+                    cands[i],
+                    tc,
+                    tyaw,
+                    th,
+                    model.base,
+                    margin=cfg.margin,
+                    w_rotation=cfg.w_rotation,
+                    room=cfg.room,
+                )
             except PlanningError as e:
                 if len(errors) < 4:
                     errors.append(f"from base pose {np.round(cands[i], 2).tolist()}: {e}")
+                continue
+            why = _arm_clear_while_driving(model, q0, w0, world, path, cfg)
+            if why:
+                if len(errors) < 4:
+                    errors.append(f"from base pose {np.round(cands[i], 2).tolist()}: {why}")
                 continue
             travel = path.distance + cfg.w_rotation * path.rotation
             total = choice.cost + w_base * (travel - est[i])
@@ -300,7 +404,10 @@ def plan_motion(
                 + " | ".join(errors)
             ) from None
     total, goal, choice, scene, path = best
-    arm, starts, notes = _arm_trajectory(model, choice, q0, scene, cfg)
+    arm_cfg = ArmMotionConfig(
+        dt=cfg.dt, cartesian=cfg.grasp.cartesian, collision=cfg.grasp.collision
+    )
+    arm, starts, notes = arm_trajectory(model, choice, q0, w0, scene, arm_cfg)
     mass = model.base.mass + float(np.sum(model.kin.link_masses)) + cfg.energy.gripper_mass
     return MotionPlan(
         base_start=(float(start[0]), float(start[1]), float(start[2])),
@@ -312,9 +419,8 @@ def plan_motion(
         base_distance=path.distance,
         base_rotation=path.rotation,
         arm_joint_travel=float(np.abs(np.diff(arm.q, axis=0)).sum()),
-        energy_base=base_energy(path, mass, cfg.energy,
-                                (model.base.length, model.base.width)),
-        energy_arm=_arm_energy(model, arm, starts, cfg.energy),
+        energy_base=base_energy(path, mass, cfg.energy, (model.base.length, model.base.width)),
+        energy_arm=arm_motion_energy(model, arm, starts, cfg.energy),
         duration=path.duration + arm.duration,
         cost=float(total),
         notes=tuple(notes),

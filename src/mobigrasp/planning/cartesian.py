@@ -74,8 +74,9 @@ def line_poses(T_start: ArrayLike, T_end: ArrayLike, step: float, angle_step: fl
     return out
 
 
-def _deviation(model: PlanningModel, qa: FloatArray, qb: FloatArray, Ta: FloatArray,
-               Tb: FloatArray) -> FloatArray:
+def _deviation(
+    model: PlanningModel, qa: FloatArray, qb: FloatArray, Ta: FloatArray, Tb: FloatArray
+) -> FloatArray:
     """Distance [m] of the flange at the joint midpoints from the pose midpoints (K-1,)."""
     mid = model.kin.fk((qa + qb) / 2.0)
     return np.linalg.norm(mid[:, :3, 3] - (Ta[:, :3, 3] + Tb[:, :3, 3]) / 2.0, axis=1)
@@ -102,13 +103,15 @@ def follow_line(
     out = np.zeros((len(P), 6))
     for i in range(len(P)):
         if not valid[i].any():
-            raise PlanningError(f"{what}: step {i}/{len(P) - 1}: pose unreachable: "
-                                f"{kin.why_unreachable(P[i])}")
+            raise PlanningError(
+                f"{what}: step {i}/{len(P) - 1}: pose unreachable: {kin.why_unreachable(P[i])}"
+            )
         cand = kin.nearest_wrap(Q[i][valid[i]], q)
         cand = cand[~np.any(np.isnan(cand), axis=1)]
         if not len(cand):
-            raise PlanningError(f"{what}: step {i}/{len(P) - 1}: every IK branch is outside "
-                                "the joint limits")
+            raise PlanningError(
+                f"{what}: step {i}/{len(P) - 1}: every IK branch is outside the joint limits"
+            )
         best = cand[int(np.argmin(np.linalg.norm(cand - q, axis=1)))]
         step = np.abs(best - q)
         if i and step.max() > cfg.max_joint_step:
@@ -149,6 +152,20 @@ class GraspPath:
     T_base_pregrasp: FloatArray
     T_base_grasp: FloatArray
 
+    def __post_init__(self) -> None:
+        for name in ("approach", "lift", "retreat"):
+            a = np.array(getattr(self, name), dtype=float, copy=True)
+            if a.ndim != 2 or a.shape[1] != 6 or len(a) == 0:
+                raise ValueError(f"GraspPath.{name} must be (K >= 1, 6), got {a.shape}")
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+        for name in ("T_base_pregrasp", "T_base_grasp"):
+            T = np.array(getattr(self, name), dtype=float, copy=True)
+            if T.shape != (4, 4):
+                raise ValueError(f"GraspPath.{name} must be (4, 4), got {T.shape}")
+            T.flags.writeable = False
+            object.__setattr__(self, name, T)
+
     @property
     def q_pregrasp(self) -> FloatArray:
         return self.approach[0]
@@ -164,8 +181,9 @@ class GraspPath:
     @property
     def joint_travel(self) -> float:
         """Sum over joints of |dq| along all segments [rad]."""
-        return float(sum(np.abs(np.diff(s, axis=0)).sum() for s in self.segments.values()
-                         if len(s) > 1))
+        return float(
+            sum(np.abs(np.diff(s, axis=0)).sum() for s in self.segments.values() if len(s) > 1)
+        )
 
 
 def pregrasp_pose(T_base_grasp: ArrayLike, distance: float) -> FloatArray:
@@ -211,8 +229,9 @@ def plan_grasp_path(
     start_c[:3, 3] += shift * G[:3, 0]
     lifted = start_c.copy()
     lifted[2, 3] += cfg.lift_height
-    lift_f = model.flange_targets(line_poses(start_c, lifted, cfg.step, cfg.angle_step),
-                                  width_closed)
+    lift_f = model.flange_targets(
+        line_poses(start_c, lifted, cfg.step, cfg.angle_step), width_closed
+    )
     back = pregrasp_pose(lifted, cfg.retreat_distance)
     ret_f = model.flange_targets(line_poses(lifted, back, cfg.step, cfg.angle_step), width_closed)
     starts = model.kin.ik(flange[0], q_seed=q_seed, all_wraps=False)
@@ -232,8 +251,11 @@ def plan_grasp_path(
             continue
         why = ""
         if validate is not None:
-            for name, seg, w in (("approach", approach, width_open),
-                                 ("lift", lift, width_closed), ("retreat", retreat, width_closed)):
+            for name, seg, w in (
+                ("approach", approach, width_open),
+                ("lift", lift, width_closed),
+                ("retreat", retreat, width_closed),
+            ):
                 why = validate(seg, w, name)
                 if why:
                     break
@@ -242,5 +264,6 @@ def plan_grasp_path(
             continue
         return GraspPath(approach, lift, retreat, float(width_open), pre, G)
     uniq = list(dict.fromkeys(reasons))
-    raise PlanningError(f"no IK branch of {len(starts)} gives a valid straight-line path: "
-                        + "; ".join(uniq[:3]))
+    raise PlanningError(
+        f"no IK branch of {len(starts)} gives a valid straight-line path: " + "; ".join(uniq[:3])
+    )

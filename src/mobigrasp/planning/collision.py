@@ -56,17 +56,25 @@ class Box:
         T = np.array(self.T_frame_box, dtype=float, copy=True)
         h = np.array(self.half_extents, dtype=float, copy=True).reshape(-1)
         if T.shape != (4, 4) or h.shape != (3,) or np.any(h <= 0) or not np.all(np.isfinite(T)):
-            raise PlanningError(f"a Box needs a finite (4, 4) pose and 3 positive half extents, "
-                                f"got {T.shape} and {h}")
+            raise PlanningError(
+                f"a Box needs a finite (4, 4) pose and 3 positive half extents, "
+                f"got {T.shape} and {h}"
+            )
         T.flags.writeable = False
         h.flags.writeable = False
         object.__setattr__(self, "T_frame_box", T)
         object.__setattr__(self, "half_extents", h)
 
     @classmethod
-    def table(cls, center_xy: ArrayLike, size: ArrayLike, height: float, yaw: float = 0.0,
-              frame: str = "world") -> Box:
-        """A table from the floor up: footprint centre (x, y) [m], size (lx, ly) [m], top height [m]."""
+    def table(
+        cls,
+        center_xy: ArrayLike,
+        size: ArrayLike,
+        height: float,
+        yaw: float = 0.0,
+        frame: str = "world",
+    ) -> Box:
+        """A table from the floor up: footprint centre (x, y) [m], size (lx, ly) [m], top [m]."""
         c, s = np.cos(yaw), np.sin(yaw)
         T = np.eye(4)
         T[:2, :2] = [[c, -s], [s, c]]
@@ -124,7 +132,9 @@ class Scene:
         for name in ("table", "robot_body"):
             b = getattr(self, name)
             if b is not None and b.frame != self.frame:
-                raise PlanningError(f"Scene.{name} is in frame '{b.frame}', scene in '{self.frame}'")
+                raise PlanningError(
+                    f"Scene.{name} is in frame '{b.frame}', scene in '{self.frame}'"
+                )
 
     @cached_property
     def tree(self) -> cKDTree | None:
@@ -193,8 +203,12 @@ def hand_boxes(
             [(x_tip - fd) / 2.0, side * (w / 2.0 + g.finger_thickness / 2.0), np.zeros(n)], axis=1
         )
         half[:, k] = np.stack(
-            [(x_tip + fd) / 2.0, np.full(n, g.finger_thickness / 2.0),
-             np.full(n, g.finger_height / 2.0)], axis=1
+            [
+                (x_tip + fd) / 2.0,
+                np.full(n, g.finger_thickness / 2.0),
+                np.full(n, g.finger_height / 2.0),
+            ],
+            axis=1,
         )
     px, py, pz = g.palm_size
     local_c[:, 2] = np.stack([-fd - px / 2.0, np.zeros(n), np.zeros(n)], axis=1)
@@ -211,16 +225,18 @@ def _box_corners(c: FloatArray, R: FloatArray, h: FloatArray) -> FloatArray:
     return np.einsum("bij,bkj->bki", R, local) + c[:, None, :]
 
 
-def _boxes_overlap_box(c: FloatArray, R: FloatArray, h: FloatArray, box: Box,
-                       margin: float) -> NDArray[np.bool_]:
+def _boxes_overlap_box(
+    c: FloatArray, R: FloatArray, h: FloatArray, box: Box, margin: float
+) -> NDArray[np.bool_]:
     """Separating-axis test of B oriented boxes against one box (grown by margin): (B,)."""
     Rb = box.T_frame_box[:3, :3]
     hb = box.half_extents + margin
     d = c - box.T_frame_box[:3, 3]  # (B, 3)
     axes = [np.broadcast_to(Rb[:, k], c.shape) for k in range(3)]
     axes += [R[:, :, k] for k in range(3)]
-    axes += [np.cross(R[:, :, i], np.broadcast_to(Rb[:, k], c.shape))
-             for i in range(3) for k in range(3)]
+    axes += [
+        np.cross(R[:, :, i], np.broadcast_to(Rb[:, k], c.shape)) for i in range(3) for k in range(3)
+    ]
     separated = np.zeros(len(c), dtype=bool)
     for a in axes:
         norm = np.linalg.norm(a, axis=1)
@@ -238,8 +254,9 @@ def _box_lattice(c: FloatArray, R: FloatArray, h: FloatArray) -> FloatArray:
     return np.einsum("bij,bkj->bki", R, local) + c[:, None, :]
 
 
-def _points_in_boxes(tree: cKDTree, pts: FloatArray, c: FloatArray, R: FloatArray,
-                     h: FloatArray, margin: float) -> NDArray[np.bool_]:
+def _points_in_boxes(
+    tree: cKDTree, pts: FloatArray, c: FloatArray, R: FloatArray, h: FloatArray, margin: float
+) -> NDArray[np.bool_]:
     """True for each box (B,) that holds at least one cloud point (grown by margin)."""
     hit = np.zeros(len(c), dtype=bool)
     near = tree.query_ball_point(c, np.linalg.norm(h, axis=1) + margin)
@@ -250,8 +267,9 @@ def _points_in_boxes(tree: cKDTree, pts: FloatArray, c: FloatArray, R: FloatArra
     return hit
 
 
-def _points_near_segments(tree: cKDTree, pts: FloatArray, p0: FloatArray, p1: FloatArray,
-                          r: FloatArray) -> NDArray[np.bool_]:
+def _points_near_segments(
+    tree: cKDTree, pts: FloatArray, p0: FloatArray, p1: FloatArray, r: FloatArray
+) -> NDArray[np.bool_]:
     """True for each segment (B,) with a cloud point closer than its radius r (B,)."""
     hit = np.zeros(len(p0), dtype=bool)
     mid = (p0 + p1) / 2.0
@@ -285,18 +303,23 @@ def check_hand_poses(
     w = np.broadcast_to(np.asarray(width, dtype=float).reshape(-1), (n,))
     reasons = [""] * n
     c, R, h = hand_boxes(model, G, w)
-    corners = _box_corners(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(n, -1, 3)
+    corners = _box_corners(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(
+        n, -1, 3
+    )
     zmin = corners[..., 2].min(axis=1)
     if scene.table is not None:
         # a 3 x 3 x 3 lattice on each box: below the top while over the (grown) footprint
-        lat = _box_lattice(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(n, -1, 3)
+        lat = _box_lattice(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(
+            n, -1, 3
+        )
         tb = scene.table
         local = (lat - tb.T_frame_box[:3, 3]) @ tb.T_frame_box[:3, :3]
         over = np.all(np.abs(local[..., :2]) <= tb.half_extents[:2] + cfg.table_xy_margin, axis=-1)
         low = lat[..., 2] < tb.top_z + cfg.table_clearance
         _flag(reasons, np.any(over & low, axis=1), "the hand would go below the table top")
-        hits = _boxes_overlap_box(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3), tb,
-                                  cfg.margin).reshape(n, 3)
+        hits = _boxes_overlap_box(
+            c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3), tb, cfg.margin
+        ).reshape(n, 3)
         _flag(reasons, hits.any(axis=1), "the hand would hit the table")
     _flag(reasons, zmin < scene.floor_z + cfg.margin, "the hand would hit the floor")
     body = scene.robot_body if scene.robot_body is not None else robot_body_box(model)
@@ -305,15 +328,21 @@ def check_hand_poses(
     )
     _flag(reasons, inside, "the hand would hit the robot's own base")
     if scene.tree is not None:
-        hit = _points_in_boxes(scene.tree, scene.obstacles, c.reshape(-1, 3),
-                               R.reshape(-1, 3, 3), h.reshape(-1, 3), cfg.margin).reshape(n, 3)
+        hit = _points_in_boxes(
+            scene.tree,
+            scene.obstacles,
+            c.reshape(-1, 3),
+            R.reshape(-1, 3, 3),
+            h.reshape(-1, 3),
+            cfg.margin,
+        ).reshape(n, 3)
         _flag(reasons, hit[:, :2].any(axis=1), "a finger would hit another object")
         _flag(reasons, hit[:, 2], "the gripper body would hit another object")
     return np.array([r == "" for r in reasons], dtype=bool), reasons
 
 
-def _flag(reasons: list[str], mask: NDArray[np.bool_], why: str) -> None:
-    for i in np.nonzero(mask)[0]:
+def _flag(reasons: list[str], mask: ArrayLike, why: str) -> None:
+    for i in np.nonzero(np.asarray(mask))[0]:
         if not reasons[i]:
             reasons[i] = why
 
@@ -345,16 +374,30 @@ def check_configurations(
     samples = p0[..., None, :] + t[:, None] * (p1 - p0)[..., None, :]  # (N, 5, S, 3)
     rr = radii[None, :, None]
     if scene.table is not None:
-        _flag(reasons, np.any(scene.table.distance(samples) < rr + cfg.margin, axis=(1, 2)),
-              "the arm would hit the table")
-    _flag(reasons, np.any(samples[..., 2] < scene.floor_z + rr + cfg.margin, axis=(1, 2)),
-          "the arm would hit the floor")
+        _flag(
+            reasons,
+            np.any(scene.table.distance(samples) < rr + cfg.margin, axis=(1, 2)),
+            "the arm would hit the table",
+        )
+    _flag(
+        reasons,
+        np.any(samples[..., 2] < scene.floor_z + rr + cfg.margin, axis=(1, 2)),
+        "the arm would hit the floor",
+    )
     # links 4..6 must stay out of the base body (links 2 and 3 start at the mount)
     body = scene.robot_body if scene.robot_body is not None else robot_body_box(model)
-    _flag(reasons, np.any(body.distance(samples[:, 2:]) < rr[:, 2:] + cfg.margin, axis=(1, 2)),
-          "the arm would fold into the robot's own base")
+    _flag(
+        reasons,
+        np.any(body.distance(samples[:, 2:]) < rr[:, 2:] + cfg.margin, axis=(1, 2)),
+        "the arm would fold into the robot's own base",
+    )
     if scene.tree is not None:
-        hit = _points_near_segments(scene.tree, scene.obstacles, p0.reshape(-1, 3),
-                                    p1.reshape(-1, 3), np.tile(radii + cfg.margin, n))
+        hit = _points_near_segments(
+            scene.tree,
+            scene.obstacles,
+            p0.reshape(-1, 3),
+            p1.reshape(-1, 3),
+            np.tile(radii + cfg.margin, n),
+        )
         _flag(reasons, hit.reshape(n, 5).any(axis=1), "the arm would hit another object")
     return np.array([r == "" for r in reasons], dtype=bool), reasons

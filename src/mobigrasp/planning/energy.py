@@ -83,8 +83,12 @@ def arm_energy(kin: ArmKinematics, q: ArrayLike, tcp_mass: float = 1.25) -> floa
     return float(np.abs(tau * np.diff(q, axis=0)).sum())
 
 
-def base_energy(path: BasePath, mass: float, model: EnergyModel | None = None,
-                footprint: tuple[float, float] = (0.90, 0.58)) -> float:
+def base_energy(
+    path: BasePath,
+    mass: float,
+    model: EnergyModel | None = None,
+    footprint: tuple[float, float] = (0.90, 0.58),
+) -> float:
     """Work [J] at the wheels for a base path, for a robot of ``mass`` [kg]."""
     m = model or EnergyModel()
     L, W = footprint
@@ -94,6 +98,8 @@ def base_energy(path: BasePath, mass: float, model: EnergyModel | None = None,
         if s.kind == "drive":
             e += mass * G * m.rolling_resistance * abs(s.amount) + 0.5 * mass * s.peak**2
         else:
-            e += (mass * G * m.rolling_resistance * m.wheel_track / 2.0 * abs(s.amount)
-                  + 0.5 * inertia * s.peak**2)
+            e += (
+                mass * G * m.rolling_resistance * m.wheel_track / 2.0 * abs(s.amount)
+                + 0.5 * inertia * s.peak**2
+            )
     return float(e)

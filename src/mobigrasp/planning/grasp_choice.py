@@ -95,8 +95,14 @@ class GraspRecord:
     cost: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"index": self.index, "accepted": self.accepted, "reason": self.reason,
-                "stage": self.stage, "cost": self.cost, **self.terms}
+        return {
+            "index": self.index,
+            "accepted": self.accepted,
+            "reason": self.reason,
+            "stage": self.stage,
+            "cost": self.cost,
+            **self.terms,
+        }
 
 
 @dataclass(frozen=True)
@@ -124,8 +130,9 @@ class GraspChoice:
     records: tuple[GraspRecord, ...]
 
 
-def _arm_distance(model: PlanningModel, T_arm_flange: FloatArray, q_current: FloatArray,
-                  weights: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _arm_distance(
+    model: PlanningModel, T_arm_flange: FloatArray, q_current: FloatArray, weights: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Weighted joint distance (N,) to the nearest IK solution of each pose, and that solution."""
     Q, valid = model.kin.ik_branches(T_arm_flange, q6_free=q_current[5])
     Qn = model.kin.nearest_wrap(np.where(valid[..., None], Q, 0.0), q_current)
@@ -160,8 +167,10 @@ def choose_grasp(
     """
     cfg = config or GraspChoiceConfig()
     if grasps.frame != "base":
-        raise PlanningError(f"grasp choice needs grasps in the robot base frame 'base', got "
-                            f"'{grasps.frame}'; move them with GraspSet.transformed(T_base_...)")
+        raise PlanningError(
+            f"grasp choice needs grasps in the robot base frame 'base', got "
+            f"'{grasps.frame}'; move them with GraspSet.transformed(T_base_...)"
+        )
     if scene.frame != "base":
         raise PlanningError(f"grasp choice needs the scene in frame 'base', got '{scene.frame}'")
     if len(grasps) == 0:
@@ -182,23 +191,30 @@ def choose_grasp(
                 stage[i] = st
 
     az = grasps.approaches[:, 2]
-    reject(az > cfg.max_approach_z,
-           [f"approaches from below (approach z = {a:+.2f} > {cfg.max_approach_z})" for a in az],
-           "filter")
+    reject(
+        az > cfg.max_approach_z,
+        [f"approaches from below (approach z = {a:+.2f} > {cfg.max_approach_z})" for a in az],
+        "filter",
+    )
     w_open = grasps.widths + cfg.width_clearance
-    reject(w_open > g.max_width + 1e-12,
-           [f"opening {w:.3f} m (width + clearance) exceeds the {g.max_width:.3f} m stroke"
-            for w in w_open], "filter")
+    reject(
+        w_open > g.max_width + 1e-12,
+        [
+            f"opening {w:.3f} m (width + clearance) exceeds the {g.max_width:.3f} m stroke"
+            for w in w_open
+        ],
+        "filter",
+    )
     w_open = np.clip(w_open, g.min_width, g.max_width)
     # IK of grasp and pre-grasp, batched
     pre = G.copy()
     pre[:, :3, 3] -= cfg.cartesian.pregrasp_distance * G[:, :3, 0]
     d_pre, _ = _arm_distance(model, model.flange_targets(pre, w_open), q0, weights)
     d_grasp, _ = _arm_distance(model, model.flange_targets(G, w_open), q0, weights)
-    reject(~np.isfinite(d_grasp), "grasp pose unreachable (no IK solution within the limits)",
-           "ik")
-    reject(~np.isfinite(d_pre), "pre-grasp pose unreachable (no IK solution within the limits)",
-           "ik")
+    reject(~np.isfinite(d_grasp), "grasp pose unreachable (no IK solution within the limits)", "ik")
+    reject(
+        ~np.isfinite(d_pre), "pre-grasp pose unreachable (no IK solution within the limits)", "ik"
+    )
     # the hand at the grasp
     alive = np.array([r == "" for r in reasons])
     if alive.any():
@@ -219,8 +235,14 @@ def choose_grasp(
     total = t_base + t_arm + t_q + t_sim
     rank_value = dist if cfg.rule == "closest" else total
     terms = [
-        {"base": float(t_base[i]), "arm": float(t_arm[i]), "quality": float(t_q[i]),
-         "sim": float(t_sim[i]), "distance": float(dist[i]), "total": float(total[i])}
+        {
+            "base": float(t_base[i]),
+            "arm": float(t_arm[i]),
+            "quality": float(t_q[i]),
+            "sim": float(t_sim[i]),
+            "distance": float(dist[i]),
+            "total": float(total[i]),
+        }
         for i in range(n)
     ]
     # full path checks, cheapest first
@@ -235,27 +257,37 @@ def choose_grasp(
         k = int(np.argmin(ok))
         return f"{name} step {k}/{len(q) - 1}: {why[k]}"
 
-    for count, i in enumerate(order):
-        if count >= cfg.max_path_checks:
-            reasons[i], stage[i] = f"not path-checked (max_path_checks = {cfg.max_path_checks})", \
-                "unchecked"
-            continue
+    checked = 0
+    for i in order:
         if chosen is not None:
-            reasons[i], stage[i] = "feasible so far, but ranked below the chosen grasp", \
-                "unchecked"
+            reasons[i], stage[i] = "feasible so far, but ranked below the chosen grasp", "unchecked"
             continue
+        if checked >= cfg.max_path_checks:
+            reasons[i], stage[i] = (
+                f"not path-checked (max_path_checks = {cfg.max_path_checks} reached)",
+                "unchecked",
+            )
+            continue
+        checked += 1
         w_closed = float(np.clip(grasps.widths[i], g.min_width, g.max_width))
         try:
-            path = plan_grasp_path(model, G[i], float(w_open[i]), w_closed, q0, cfg.cartesian,
-                                   validate=validate)
+            path = plan_grasp_path(
+                model, G[i], float(w_open[i]), w_closed, q0, cfg.cartesian, validate=validate
+            )
         except PlanningError as e:
             reasons[i], stage[i] = str(e), "path"
             continue
         chosen = int(i)
         reasons[i], stage[i] = "chosen", "chosen"
     records = [
-        GraspRecord(i, i == chosen, reasons[i], stage[i], terms[i],
-                    float(rank_value[i]) if np.isfinite(rank_value[i]) else float("inf"))
+        GraspRecord(
+            i,
+            i == chosen,
+            reasons[i],
+            stage[i],
+            terms[i],
+            float(rank_value[i]) if np.isfinite(rank_value[i]) else float("inf"),
+        )
         for i in range(n)
     ]
     stage_rank = {"chosen": 0, "unchecked": 1, "path": 2, "collision": 3, "ik": 4, "filter": 5}
@@ -263,9 +295,15 @@ def choose_grasp(
     if chosen is None or path is None:
         raise PlanningError(_no_grasp_message(records, n))
     return GraspChoice(
-        index=chosen, T_base_grasp=G[chosen].copy(), width=float(grasps.widths[chosen]),
-        width_open=float(w_open[chosen]), path=path, cost=float(rank_value[chosen]),
-        terms=terms[chosen], rule=cfg.rule, records=tuple(records),
+        index=chosen,
+        T_base_grasp=G[chosen].copy(),
+        width=float(grasps.widths[chosen]),
+        width_open=float(w_open[chosen]),
+        path=path,
+        cost=float(rank_value[chosen]),
+        terms=terms[chosen],
+        rule=cfg.rule,
+        records=tuple(records),
     )
 
 
@@ -276,8 +314,10 @@ def _no_grasp_message(records: list[GraspRecord], n: int) -> str:
         counts[key] = counts.get(key, 0) + 1
     summary = "; ".join(f"{c} x {k}" for k, c in sorted(counts.items(), key=lambda kv: -kv[1]))
     best = "; ".join(f"#{r.index} ({r.stage}): {r.reason}" for r in records[:3])
-    return (f"no feasible grasp among {n}: {summary}. Best rejected: {best}. Move the base "
-            "(base placement), or generate grasps that approach from the side or above")
+    return (
+        f"no feasible grasp among {n}: {summary}. Best rejected: {best}. Move the base "
+        "(base placement), or generate grasps that approach from the side or above"
+    )
 
 
 def explain_lines(records: tuple[GraspRecord, ...] | list[GraspRecord], top: int = 5) -> list[str]:
@@ -285,9 +325,10 @@ def explain_lines(records: tuple[GraspRecord, ...] | list[GraspRecord], top: int
     lines = []
     for r in [r for r in records if r.accepted] + [r for r in records if not r.accepted][:top]:
         t = r.terms
-        terms = (f"base {t['base']:.2f} + arm {t['arm']:.2f} + quality {t['quality']:.2f} + "
-                 f"sim {t['sim']:.2f} = {t['total']:.2f}; centre distance {t['distance']:.3f} m")
+        terms = (
+            f"base {t['base']:.2f} + arm {t['arm']:.2f} + quality {t['quality']:.2f} + "
+            f"sim {t['sim']:.2f} = {t['total']:.2f}; centre distance {t['distance']:.3f} m"
+        )
         tag = "CHOSEN " if r.accepted else "rejected"
         lines.append(f"{tag} #{r.index:<4d} [{r.stage}] {terms} -- {r.reason}")
     return lines
-

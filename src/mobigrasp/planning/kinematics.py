@@ -9,9 +9,11 @@ d2 = d3 = 0, alpha = [pi/2, 0, 0, pi/2, -pi/2, 0]); it is derived in docs/planni
 
 1. the frame-5 origin ``p5 = p6 - d6 z6`` lies at the offset d4 from the arm plane, so
    ``r sin(q1 - phi) = d4`` with ``(r, phi)`` the polar coordinates of ``p5`` -> two q1;
-2. ``z6 . z1 = cos q5`` and ``p6 . z1 = d4 + d6 cos q5`` -> two q5 for each q1;
-3. ``z1`` seen from the flange is ``(s5 c6, -s5 s6, c5)`` -> q6 (free when s5 = 0, the wrist
-   singularity: the seed's q6 is kept);
+2. ``z1`` seen from the flange is ``v = (s5 c6, -s5 s6, c5)``, so
+   ``q5 = atan2(+-|(v_x, v_y)|, v_z)`` -> two q5 for each q1 (atan2, not acos: well conditioned
+   near the wrist singularity);
+3. ``q6 = atan2(-v_y / s5, v_x / s5)`` (free when s5 = 0, the wrist singularity: the seed's q6
+   is kept);
 4. what remains is a planar 3R arm (q2, q3, q4) in frame 1 -> two elbow solutions.
 
 That gives up to 8 solutions in (-pi, pi]; :meth:`ArmKinematics.ik` adds the 2 pi wraps that
@@ -100,8 +102,9 @@ class ArmKinematics:
         for name in ("d", "a", "alpha", "q_min", "q_max", "qd_max", "qdd_max", "link_masses"):
             object.__setattr__(self, name, _ro(getattr(self, name), 6, name))
         if np.any(self.q_min >= self.q_max):
-            raise ValueError(f"{self.name}: joint limits need q_min < q_max, got "
-                             f"{self.q_min} / {self.q_max}")
+            raise ValueError(
+                f"{self.name}: joint limits need q_min < q_max, got {self.q_min} / {self.q_max}"
+            )
         if np.any(self.qd_max <= 0) or np.any(self.qdd_max <= 0):
             raise ValueError(f"{self.name}: speed and acceleration limits must be positive")
         ur_like = (
@@ -119,8 +122,9 @@ class ArmKinematics:
     def _q(self, q: ArrayLike) -> FloatArray:
         q = np.asarray(q, dtype=float)
         if q.shape[-1:] != (6,) or not np.all(np.isfinite(q)):
-            raise PlanningError(f"{self.name}: joint vector must have shape (..., 6), finite; "
-                                f"got shape {q.shape}")
+            raise PlanningError(
+                f"{self.name}: joint vector must have shape (..., 6), finite; got shape {q.shape}"
+            )
         return q
 
     def link_frames(self, q: ArrayLike) -> FloatArray:
@@ -170,7 +174,7 @@ class ArmKinematics:
 
     # --- inverse kinematics -------------------------------------------------------------
     def ik_branches(
-        self, T_base_flange: ArrayLike, q6_free: ArrayLike | float = 0.0, tol: float = 1e-7
+        self, T_base_flange: ArrayLike, q6_free: ArrayLike | float = 0.0, tol: float = 1e-9
     ) -> tuple[FloatArray, NDArray[np.bool_]]:
         """The 8 closed-form IK branches of many flange poses, angles in (-pi, pi].
 
@@ -194,49 +198,59 @@ class ArmKinematics:
         phi = np.arctan2(p5[:, 1], p5[:, 0])
         with np.errstate(invalid="ignore", divide="ignore"):
             s = d4 / r
-            ok1 = np.abs(s) <= 1.0 + 1e-12
+            ok1 = np.abs(s) <= 1.0 + 1e-9  # boundary roots: clipped, then judged by the FK check
             asn = np.arcsin(np.clip(s, -1.0, 1.0))
-        q1 = np.stack([phi + asn, phi + np.pi - asn], axis=1)  # (N, 2)
-        Q = np.full((n, 2, 2, 2, 6), np.nan)
-        valid = np.zeros((n, 2, 2, 2), dtype=bool)
-        q6f = np.broadcast_to(np.asarray(q6_free, dtype=float), (n,))
-        for i in range(2):
-            t1 = q1[:, i]
-            z1 = np.stack([np.sin(t1), -np.cos(t1), np.zeros(n)], axis=1)
-            c5 = (np.einsum("ni,ni->n", p6, z1) - d4) / d6
-            ok5 = ok1 & (np.abs(c5) <= 1.0 + 1e-12)
-            a5 = np.arccos(np.clip(c5, -1.0, 1.0))
-            v = np.einsum("nji,nj->ni", T[:, :3, :3], z1)  # z1 in flange coordinates
-            for j, sign5 in enumerate((1.0, -1.0)):
-                t5 = sign5 * a5
-                s5 = np.sin(t5)
-                sing = np.abs(s5) < 1e-10
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    t6 = np.where(sing, q6f, np.arctan2(-v[:, 1] / s5, v[:, 0] / s5))
-                # planar 3R problem in frame 1
-                T01 = _dh(t1, d1, 0.0, np.pi / 2)
-                T46 = _dh(t5, d5, 0.0, -np.pi / 2) @ _dh(t6, d6, 0.0, 0.0)
-                T14 = _inv(T01) @ T @ _inv(T46)
-                x, y = T14[:, 0, 3], T14[:, 1, 3]
-                c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
-                ok3 = ok5 & (np.abs(c3) <= 1.0 + 1e-12)
-                a3c = np.arccos(np.clip(c3, -1.0, 1.0))
-                phi234 = np.arctan2(T14[:, 1, 0], T14[:, 0, 0])
-                for k, sign3 in enumerate((1.0, -1.0)):
-                    t3 = sign3 * a3c
-                    t2 = np.arctan2(y, x) - np.arctan2(a3 * np.sin(t3), a2 + a3 * np.cos(t3))
-                    t4 = phi234 - t2 - t3
-                    q = wrap_to_pi(np.stack([t1, t2, t3, t4, t5, t6], axis=1))
-                    Q[:, i, j, k] = q
-                    valid[:, i, j, k] = ok3
-        Q = Q.reshape(n, 8, 6)
-        valid = valid.reshape(n, 8)
+        # branch axes: shoulder (q1) x wrist (q5 sign) x elbow (q3 sign) = (N, 2, 2, 2)
+        t1 = np.stack([phi + asn, phi + np.pi - asn], axis=1)  # (N, 2)
+        z1 = np.stack([np.sin(t1), -np.cos(t1), np.zeros_like(t1)], axis=-1)  # (N, 2, 3)
+        v = np.einsum("nji,nkj->nki", T[:, :3, :3], z1)  # z1 in flange coordinates (N, 2, 3)
+        # v = (s5 c6, -s5 s6, c5): atan2 keeps q5 well conditioned near the wrist singularity,
+        # where acos(c5) would amplify rounding (p6 . z1 = d4 + d6 c5 holds by construction)
+        s5abs = np.hypot(v[..., 0], v[..., 1])  # (N, 2)
+        sign5 = np.array([1.0, -1.0])
+        t5 = np.arctan2(sign5 * s5abs[..., None], v[..., 2:3])  # (N, 2, 2)
+        q6f = np.broadcast_to(np.asarray(q6_free, dtype=float).reshape(-1), (n,))
+        t6 = np.where(
+            (s5abs < 1e-12)[..., None],
+            q6f[:, None, None],
+            np.arctan2(-sign5 * v[..., 1:2], sign5 * v[..., 0:1]),
+        )
+        t1b = np.broadcast_to(t1[..., None], t5.shape)
+        # planar 3R problem in frame 1
+        T01 = _dh(t1b, d1, 0.0, np.pi / 2)
+        T46 = _dh(t5, d5, 0.0, -np.pi / 2) @ _dh(t6, d6, 0.0, 0.0)
+        T14 = _inv(T01) @ T[:, None, None] @ _inv(T46)  # (N, 2, 2, 4, 4)
+        x, y = T14[..., 0, 3], T14[..., 1, 3]
+        c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+        ok3 = ok1[:, None, None] & (np.abs(c3) <= 1.0 + 1e-9)
+        a3c = np.arccos(np.clip(c3, -1.0, 1.0))
+        phi234 = np.arctan2(T14[..., 1, 0], T14[..., 0, 0])
+        t3 = np.stack([a3c, -a3c], axis=-1)  # (N, 2, 2, 2)
+        t2 = np.arctan2(y, x)[..., None] - np.arctan2(a3 * np.sin(t3), a2 + a3 * np.cos(t3))
+        t4 = phi234[..., None] - t2 - t3
+        full = np.broadcast_to
+        Q = wrap_to_pi(
+            np.stack(
+                [
+                    full(t1b[..., None], t3.shape),
+                    t2,
+                    t3,
+                    t4,
+                    full(t5[..., None], t3.shape),
+                    full(t6[..., None], t3.shape),
+                ],
+                axis=-1,
+            )
+        )
+        valid = np.broadcast_to(ok3[..., None], t3.shape)
+        Qf = Q.reshape(n, 8, 6).copy()
+        vf = valid.reshape(n, 8).copy()
         # verify every branch by FK (guards the clipped near-boundary cases)
-        Qs = np.where(valid[..., None], Q, 0.0)
+        Qs = np.where(vf[..., None], Qf, 0.0)
         err = np.abs(self.fk(Qs) - T[:, None]).reshape(n, 8, 16).max(axis=-1)
-        valid &= err < tol
-        Q[~valid] = np.nan
-        return Q, valid
+        vf &= err < tol
+        Qf[~vf] = np.nan
+        return Qf, vf
 
     def wraps(self, q: ArrayLike) -> FloatArray:
         """Every 2 pi-shifted copy (M, 6) of one joint vector (6,) within the joint limits."""
@@ -308,7 +322,9 @@ class ArmKinematics:
         seed = self._q(q_seed).reshape(6)
         Q, valid = self.ik_branches(T_base_flange, q6_free=seed[5])
         if not valid.any():
-            raise PlanningError(f"{self.name}: pose unreachable: {self.why_unreachable(T_base_flange)}")
+            raise PlanningError(
+                f"{self.name}: pose unreachable: {self.why_unreachable(T_base_flange)}"
+            )
         cand = self.nearest_wrap(Q[0][valid[0]], seed)
         cand = cand[~np.any(np.isnan(cand), axis=1)]
         if not len(cand):
@@ -332,18 +348,24 @@ class ArmKinematics:
         p5 = T[:3, 3] - self.d[5] * T[:3, 2]
         r = float(np.hypot(p5[0], p5[1]))
         if r < abs(self.d[3]):
-            return (f"the wrist centre is {r:.3f} m from the base axis, inside the "
-                    f"{abs(self.d[3]):.3f} m shoulder-offset cylinder")
+            return (
+                f"the wrist centre is {r:.3f} m from the base axis, inside the "
+                f"{abs(self.d[3]):.3f} m shoulder-offset cylinder"
+            )
         reach = abs(self.a[1]) + abs(self.a[2])
         dist = float(np.linalg.norm(T[:3, 3] - [0.0, 0.0, self.d[0]]))
         if dist > reach + abs(self.d[3]) + abs(self.d[4]) + abs(self.d[5]):
-            return (f"the flange is {dist:.3f} m from the shoulder, beyond the arm's reach "
-                    f"(about {reach + abs(self.d[4]):.2f} m)")
-        Q, valid = self.ik_branches(T, q6_free=0.0)
+            return (
+                f"the flange is {dist:.3f} m from the shoulder, beyond the arm's reach "
+                f"(about {reach + abs(self.d[4]):.2f} m)"
+            )
+        _, valid = self.ik_branches(T, q6_free=0.0)
         if valid.any():
             return "every IK branch is outside the joint limits"
-        return ("no IK branch closes (the wrist cannot take this orientation at this distance: "
-                "the elbow would have to stretch beyond its links)")
+        return (
+            "no IK branch closes (the wrist cannot take this orientation at this distance: "
+            "the elbow would have to stretch beyond its links)"
+        )
 
 
 def ur10_kinematics(

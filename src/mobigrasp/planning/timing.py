@@ -17,6 +17,7 @@ Jerk: the UR10 publishes none; a jerk bound of ``jerk_ratio * qdd_max`` shapes t
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -72,12 +73,15 @@ class JointTrajectory:
 
     def limit_ratios(self, kin: ArmKinematics) -> tuple[float, float]:
         """Largest |qd| / qd_max and |qdd| / qdd_max over all samples."""
-        return (float(np.max(np.abs(self.qd) / kin.qd_max)),
-                float(np.max(np.abs(self.qdd) / kin.qdd_max)))
+        return (
+            float(np.max(np.abs(self.qd) / kin.qd_max)),
+            float(np.max(np.abs(self.qdd) / kin.qdd_max)),
+        )
 
 
-def _sample(traj: _RuckigTrajectory, dt: float) -> tuple[FloatArray, FloatArray, FloatArray,
-                                                         FloatArray]:
+def _sample(
+    traj: _RuckigTrajectory, dt: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     T = float(traj.duration)
     n = max(1, int(np.ceil(T / dt - 1e-9)))
     times = np.linspace(0.0, T, n + 1)
@@ -91,7 +95,11 @@ def _rest(q: FloatArray) -> JointTrajectory:
 
 
 def time_joint_move(
-    kin: ArmKinematics, q_start: ArrayLike, q_goal: ArrayLike, *, dt: float = 0.008,
+    kin: ArmKinematics,
+    q_start: ArrayLike,
+    q_goal: ArrayLike,
+    *,
+    dt: float = 0.008,
     jerk_ratio: float = 10.0,
 ) -> JointTrajectory:
     """Rest-to-rest move from ``q_start`` to ``q_goal`` (6,) [rad], straight in joint space.
@@ -121,7 +129,11 @@ def time_joint_move(
 
 
 def time_path(
-    kin: ArmKinematics, q_path: ArrayLike, *, dt: float = 0.008, jerk_ratio: float = 10.0,
+    kin: ArmKinematics,
+    q_path: ArrayLike,
+    *,
+    dt: float = 0.008,
+    jerk_ratio: float = 10.0,
     safety: float = 0.98,
 ) -> JointTrajectory:
     """Rest-to-rest timing of a joint path (K, 6) [rad] along its own geometry.
@@ -142,8 +154,9 @@ def time_path(
     fine = np.linspace(0.0, s[-1], 20 * len(Q) + 1)
     d1 = np.abs(spline(fine, 1)).max(axis=0) + 1e-12
     d2 = np.abs(spline(fine, 2)).max(axis=0) + 1e-12
-    v_s = safety * min(float(np.min(kin.qd_max / d1)),
-                       float(np.sqrt(np.min(0.5 * kin.qdd_max / d2))))
+    v_s = safety * min(
+        float(np.min(kin.qd_max / d1)), float(np.sqrt(np.min(0.5 * kin.qdd_max / d2)))
+    )
     a_s = safety * float(np.min(0.5 * kin.qdd_max / d1))
     j_s = float(np.min(jerk_ratio * kin.qdd_max / d1))
     otg = Ruckig(1)
@@ -173,15 +186,17 @@ def concatenate(parts: Sequence[JointTrajectory]) -> JointTrajectory:
         raise PlanningError("nothing to concatenate")
     times, q, qd, qdd = [parts[0].times], [parts[0].q], [parts[0].qd], [parts[0].qdd]
     t0 = parts[0].duration
-    for prev, p in zip(parts[:-1], parts[1:]):
+    for prev, p in itertools.pairwise(parts):
         if np.abs(p.q[0] - prev.q[-1]).max() > 1e-6:
-            raise PlanningError("trajectory parts do not join: a part starts where the last "
-                                "did not end")
+            raise PlanningError(
+                "trajectory parts do not join: a part starts where the last did not end"
+            )
         if len(p.times) > 1:
             times.append(p.times[1:] + t0)
             q.append(p.q[1:])
             qd.append(p.qd[1:])
             qdd.append(p.qdd[1:])
             t0 += p.duration
-    return JointTrajectory(np.concatenate(times), np.concatenate(q), np.concatenate(qd),
-                           np.concatenate(qdd))
+    return JointTrajectory(
+        np.concatenate(times), np.concatenate(q), np.concatenate(qd), np.concatenate(qdd)
+    )

@@ -83,7 +83,12 @@ class Robot(Protocol):
         ...
 
     def go_to_pose(
-        self, x: float, y: float, yaw: float, *, tolerance: tuple[float, float] = (0.01, 0.02),
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        *,
+        tolerance: tuple[float, float] = (0.01, 0.02),
         timeout: float = 60.0,
     ) -> RobotState:
         """Drive the base to the world pose (x [m], y [m], yaw [rad]) within ``tolerance``

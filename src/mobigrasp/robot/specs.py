@@ -107,7 +107,9 @@ class UR10Spec:
         q = np.asarray(q, dtype=np.float64)
         if q.shape[-1:] != (6,):
             raise PlanningError(f"UR10 joint vectors have 6 entries, got shape {q.shape}")
-        bad = np.nonzero(np.any((q < self.q_min - 1e-9) | (q > self.q_max + 1e-9), axis=tuple(range(q.ndim - 1))))[0]
+        bad = np.nonzero(
+            np.any((q < self.q_min - 1e-9) | (q > self.q_max + 1e-9), axis=tuple(range(q.ndim - 1)))
+        )[0]
         if bad.size:
             j = int(bad[0])
             raise PlanningError(
@@ -181,8 +183,9 @@ class DoraSpec:
         arm_mount_height: the mounting plate between top plate and UR10 base [m].
         tag_size: black-square side of the tags [m].
         tag_ids: tag36h11 ids at the front-left, rear-left and rear-right corners.
-        q_ready: (6,) [rad] the arm folded over the base's front: flange 0.25 m ahead of the
-            arm base and 0.65 m above it, pointing down (its x along the base's y).
+        q_ready: (6,) [rad] the arm folded over the base's front: flange 0.3 m ahead of the
+            arm base and 0.55 m above it pointing down (its x along the base's y), elbow up
+            over the top plate.
     """
 
     arm: UR10Spec = field(default_factory=UR10Spec)
@@ -192,7 +195,12 @@ class DoraSpec:
     tag_size: float = 0.16
     tag_ids: tuple[int, int, int] = (0, 1, 2)
     q_ready: tuple[float, float, float, float, float, float] = (
-        0.715, -0.722, -2.043, -1.947, 1.571, -2.426
+        0.578,
+        -1.235,
+        -2.017,
+        1.681,
+        -1.571,
+        0.578,
     )
 
     @property

@@ -17,10 +17,12 @@ discontinuities (a disparity jump above ``edge_disparity_px`` to a 4-neighbour) 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mobigrasp.config import bounds
+from mobigrasp.config import bounds, choices
 from mobigrasp.errors import SimulationError
 from mobigrasp.geometry import RigidTransform
 
@@ -30,6 +32,7 @@ __all__ = [
     "CameraConfig",
     "CameraIntrinsics",
     "DepthNoiseConfig",
+    "WristCameraConfig",
     "apply_depth_noise",
     "camera_mode",
     "intrinsics_for_mode",
@@ -75,7 +78,9 @@ class CameraIntrinsics:
     def project(self, points_camera: ArrayLike) -> NDArray[np.float64]:
         """Pixel coordinates (N, 2) (u right, v down) of points (N, 3) [m], camera frame."""
         p = np.atleast_2d(np.asarray(points_camera, dtype=float))
-        return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1)
+        return np.stack(
+            [self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1
+        )
 
     @property
     def fovy_deg(self) -> float:
@@ -109,6 +114,8 @@ class CameraConfig:
 
     Default: beside the table (its +x side) and towards the robot, 1.5 m up, looking down
     between the table and the robot's top plate, so it sees the objects and the tags.
+    ``depth_source``: ``model`` (exact depth plus the noise model) or ``stereo`` (a right
+    camera ``noise.baseline`` along x is rendered too and depth comes from StereoSGBM).
     """
 
     mode: str = "1280x720"
@@ -117,12 +124,37 @@ class CameraConfig:
     target: tuple[float, float, float] = (0.0, -0.35, 0.55)
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     noise: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
+    depth_source: Literal["model", "stereo"] = field(
+        default="model", metadata=choices("model", "stereo")
+    )
 
     def __post_init__(self) -> None:
         camera_mode(self.mode)
 
 
-def look_at(position: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> RigidTransform:
+@dataclass(frozen=True)
+class WristCameraConfig:
+    """A small RGB-D camera on the gripper (RealSense D405-like: 87 deg, 18 mm baseline).
+
+    ``position`` [m] is in the flange frame (z = approach); the camera looks along the approach
+    tilted by ``tilt_deg`` towards the hand's axis, so it sees between the fingers.
+    """
+
+    mode: str = "672x376"
+    hfov_deg: float = field(default=87.0, metadata=bounds(10.0, 170.0))
+    position: tuple[float, float, float] = (0.0, 0.06, 0.15)
+    tilt_deg: float = field(default=20.0, metadata=bounds(-60.0, 60.0))
+    noise: DepthNoiseConfig = field(
+        default_factory=lambda: DepthNoiseConfig(baseline=0.018, min_depth=0.07, max_depth=5.0)
+    )
+
+    def __post_init__(self) -> None:
+        camera_mode(self.mode)
+
+
+def look_at(
+    position: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)
+) -> RigidTransform:
     """``T_world_camera`` of an OpenCV camera at ``position`` looking at ``target`` (z forward,
     x right, y down with the image's top towards ``up``)."""
     p = np.asarray(position, float)
@@ -164,4 +196,3 @@ def apply_depth_noise(
     invalid = jump | ~np.isfinite(z) | (z < noise.min_depth) | (z > noise.max_depth)
     out[invalid] = np.nan
     return out.astype(np.float32)
-

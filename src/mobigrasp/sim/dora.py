@@ -204,9 +204,7 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco.MjsBody, dora: DoraSpec, gains: A
         local = dh_transform(d, a, float(arm.alpha[i]), 0.0)
         parent = link
         links.append(link)
-    flange = parent.add_body(
-        name="flange", pos=local[:3, 3].tolist(), quat=_quat(local[:3, :3])
-    )
+    flange = parent.add_body(name="flange", pos=local[:3, 3].tolist(), quat=_quat(local[:3, :3]))
     flange.add_site(name="flange", pos=[0, 0, 0])
     return flange
 

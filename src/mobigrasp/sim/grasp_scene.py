@@ -1,10 +1,11 @@
 """The physics scene of grasp validation: an object on a small pedestal and a floating RG6.
 
 The object stands in its modelled pose (z up) on a pedestal: a vertical cylinder under its
-centre of mass, its top touching the object's underside, narrower than the object so that hands
-can close around the object's lower part. The object is under gravity the whole time, so the
-fingers closing on it push it on a real support. The hand lifts it off the pedestal, whose
-contacts are then switched off so the shake can move the object downwards too.
+centre of mass, its top touching the object's underside, 0.2 times as wide as the object's
+footprint (4-25 mm radius) so that hands can close around the object's lower part. The object
+is under gravity the whole time, so the fingers closing on it push it on a real support. The
+hand lifts it off the pedestal, whose contacts are then switched off so the shake can move the
+object downwards too.
 
 The hand is a free RG6 (gravity compensated, as an arm's controller compensates it) welded to a
 mocap body: moving the mocap body moves the hand through a stiff, slightly compliant weld.
@@ -50,6 +51,7 @@ class GraspScene:
         mocap: mocap index of the hand target.
         hand_free_qpos, hand_free_dof: qpos and dof addresses of the hand's free joint.
         actuator: id of the width actuator.
+        geom_role: (ngeom,) 1 for object collision geoms, 2 / 3 for the left / right pad, 0 else.
     """
 
     model: mujoco.MjModel
@@ -67,11 +69,19 @@ class GraspScene:
     hand_free_qpos: int
     hand_free_dof: int
     actuator: int
+    geom_role: NDArray[np.int64]
 
-    def set_pedestal(self, on: bool) -> None:
-        """Switch the pedestal's contacts on or off (model parameter)."""
-        self.model.geom_contype[self.pedestal_geom] = OBJECT_CONTYPE if on else 0
-        self.model.geom_conaffinity[self.pedestal_geom] = OBJECT_CONAFFINITY if on else 0
+    def set_pedestal(self, on: bool, blocks_hand: bool = True) -> None:
+        """Switch the pedestal's contacts on or off (model parameters). With ``blocks_hand``
+        False it supports the object only and the hand passes through it."""
+        if not on:
+            contype, conaffinity = 0, 0
+        elif blocks_hand:
+            contype, conaffinity = OBJECT_CONTYPE, OBJECT_CONAFFINITY
+        else:  # collides with the object (contype 1) only, not with the gripper (contype 2)
+            contype, conaffinity = 0, 1
+        self.model.geom_contype[self.pedestal_geom] = contype
+        self.model.geom_conaffinity[self.pedestal_geom] = conaffinity
 
     def set_friction_scale(self, scale: float) -> None:
         """Scale the object's friction coefficients by ``scale`` (model parameter)."""
@@ -89,10 +99,9 @@ class GraspScene:
         n = data.ncon
         if n == 0:
             return False, False
-        g = np.asarray(data.contact.geom[:n])
-        obj = np.isin(g, self.object_geoms)
-        other = np.where(obj[:, 0], g[:, 1], np.where(obj[:, 1], g[:, 0], -1))
-        return bool(np.any(other == self.pad_geoms[0])), bool(np.any(other == self.pad_geoms[1]))
+        role = self.geom_role[np.asarray(data.contact.geom[:n])]  # (n, 2)
+        pair = role[:, 0] * role[:, 1]  # object (1) x left pad (2) or right pad (3)
+        return bool(np.any(pair == 2)), bool(np.any(pair == 3))
 
     def hand_object_penetration(self, data: mujoco.MjData) -> float:
         """[m] deepest penetration between a gripper geom and the object or pedestal (>= 0)."""
@@ -119,7 +128,7 @@ def _pedestal(spec: mujoco.MjSpec, model: ObjectModel) -> tuple[NDArray[np.float
     com = np.asarray(model.physical.center_of_mass, float)
     v = np.asarray(model.vertices, float)
     ext = np.ptp(v[:, :2], axis=0)
-    radius = float(np.clip(0.3 * ext.min(), 0.004, 0.03))
+    radius = float(np.clip(0.2 * ext.min(), 0.004, 0.025))
     # Height of the object's underside over the pedestal's disc: the highest mesh point below
     # the centre of mass within the disc (or the lowest vertex for a mesh without one there).
     near = np.linalg.norm(v[:, :2] - com[:2], axis=1) <= radius
@@ -160,18 +169,22 @@ def build_grasp_scene(
     spec.compiler.degree = False
     apply_options(spec, contact)
     T_world_object, _ = _pedestal(spec, model)
-    add_object_body(spec, model, T_world_object, body_name="object", contact=contact,
-                    convex=convex)
+    add_object_body(spec, model, T_world_object, body_name="object", contact=contact, convex=convex)
     target = spec.worldbody.add_body(name="hand_target", mocap=True, pos=[0, 0, 2.0])
     target.add_site(name="hand_target", size=[0.005] * 3, rgba=[0, 1, 0, 0.3])
     mount = spec.worldbody.add_body(name="hand_mount", pos=[0, 0, 2.0], gravcomp=1.0)
     mount.add_freejoint(name="hand_free")
-    names = add_rg6(mount, spec, gripper=gripper, grip_force=grip_force, gravcomp=1.0,
-                    contact=contact).names
+    names = add_rg6(
+        mount, spec, gripper=gripper, grip_force=grip_force, gravcomp=1.0, contact=contact
+    ).names
     spec.add_equality(
-        name="hand_weld", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
-        name1="hand_target", name2="hand_mount",
-        data=[0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0], solref=[0.01, 1.0],
+        name="hand_weld",
+        type=mujoco.mjtEq.mjEQ_WELD,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        name1="hand_target",
+        name2="hand_mount",
+        data=[0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0],
+        solref=[0.01, 1.0],
     )
     m = spec.compile()
     body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
@@ -191,15 +204,24 @@ def build_grasp_scene(
     T_settled[:3, 3] = data.xpos[body]
     geoms = np.nonzero((m.geom_bodyid == body) & (m.geom_contype > 0))[0]
     hand_jnt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")
+    pads = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names.pad_geoms]
+    role = np.zeros(m.ngeom, dtype=np.int64)
+    role[geoms], role[pads[0]], role[pads[1]] = 1, 2, 3
     return GraspScene(
-        model=m, names=names, gripper=gripper,
-        T_world_object=T_settled, qpos0=np.array(data.qpos),
-        object_body=int(body), object_free_qpos=int(m.jnt_qposadr[m.body_jntadr[body]]),
-        object_geoms=geoms.astype(np.int64), base_friction=np.array(m.geom_friction[geoms]),
-        pad_geoms=np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)
-                            for n in names.pad_geoms], dtype=np.int64),
+        model=m,
+        names=names,
+        gripper=gripper,
+        T_world_object=T_settled,
+        qpos0=np.array(data.qpos),
+        object_body=int(body),
+        object_free_qpos=int(m.jnt_qposadr[m.body_jntadr[body]]),
+        object_geoms=geoms.astype(np.int64),
+        base_friction=np.array(m.geom_friction[geoms]),
+        pad_geoms=np.array(pads, dtype=np.int64),
         pedestal_geom=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "pedestal"),
         mocap=int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "hand_target")]),
-        hand_free_qpos=int(m.jnt_qposadr[hand_jnt]), hand_free_dof=int(m.jnt_dofadr[hand_jnt]),
+        hand_free_qpos=int(m.jnt_qposadr[hand_jnt]),
+        hand_free_dof=int(m.jnt_dofadr[hand_jnt]),
         actuator=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, names.actuator),
+        geom_role=role,
     )

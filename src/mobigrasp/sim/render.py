@@ -15,7 +15,6 @@ from mobigrasp.sim.camera import (
     CameraIntrinsics,
     DepthNoiseConfig,
     apply_depth_noise,
-    intrinsics_for_mode,
 )
 
 __all__ = ["FrameRenderer", "SimFrame"]
@@ -54,7 +53,9 @@ class SimFrame:
     def mask(self, label: str) -> NDArray[np.bool_]:
         """(H, W) bool mask of one instance (object name, ``table`` or ``robot``)."""
         if label not in self.labels:
-            raise SimulationError(f"no instance {label!r} in the frame; have {', '.join(self.labels)}")
+            raise SimulationError(
+                f"no instance {label!r} in the frame; have {', '.join(self.labels)}"
+            )
         return self.instance_ids == self.labels.index(label) + 1
 
     @property
@@ -64,11 +65,10 @@ class SimFrame:
 
 
 class FrameRenderer:
-    """Renders one named camera of a compiled model at any ZED2 mode (renderers cached).
+    """Renders the named cameras of a compiled model at any ZED2 mode (renderers cached).
 
     Args:
         model: the compiled scene.
-        camera: camera name in the model.
         geom_labels: (ngeom,) int32 instance id of every geom (0 = background).
         labels: instance names, ``labels[k - 1]`` for id ``k``.
     """
@@ -76,18 +76,22 @@ class FrameRenderer:
     def __init__(
         self,
         model: mujoco.MjModel,
-        camera: str,
         geom_labels: NDArray[np.int32],
         labels: tuple[str, ...],
     ) -> None:
         self.model = model
-        self.camera = camera
-        self.cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        if self.cam_id < 0:
-            raise SimulationError(f"the scene has no camera {camera!r}")
         self.geom_labels = np.asarray(geom_labels, np.int32)
         self.labels = labels
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+
+    def camera_id(self, camera: str) -> int:
+        i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if i < 0:
+            names = [self.model.camera(k).name for k in range(self.model.ncam)]
+            raise SimulationError(
+                f"the scene has no camera {camera!r}; cameras: {', '.join(names)}"
+            )
+        return int(i)
 
     def renderer(self, width: int, height: int) -> mujoco.Renderer:
         key = (width, height)
@@ -95,48 +99,61 @@ class FrameRenderer:
             self._renderers[key] = mujoco.Renderer(self.model, height=height, width=width)
         return self._renderers[key]
 
-    def T_world_camera(self, data: mujoco.MjData) -> RigidTransform:
+    def T_world_camera(self, data: mujoco.MjData, camera: str) -> RigidTransform:
         """The camera's OpenCV frame in the world."""
+        i = self.camera_id(camera)
         T = np.eye(4)
-        T[:3, :3] = data.cam_xmat[self.cam_id].reshape(3, 3)
-        T[:3, 3] = data.cam_xpos[self.cam_id]
-        return RigidTransform.from_matrix_projected(T @ CV_FROM_MJ, "world", self.camera)
+        T[:3, :3] = data.cam_xmat[i].reshape(3, 3)
+        T[:3, 3] = data.cam_xpos[i]
+        return RigidTransform.from_matrix_projected(T @ CV_FROM_MJ, "world", camera)
+
+    def render_rgb(
+        self, data: mujoco.MjData, camera: str, K: CameraIntrinsics
+    ) -> NDArray[np.uint8]:
+        """(H, W, 3) uint8 colour image of ``camera`` with intrinsics ``K``."""
+        i = self.camera_id(camera)
+        self.model.cam_fovy[i] = K.fovy_deg
+        r = self.renderer(K.width, K.height)
+        r.update_scene(data, camera=i)
+        return r.render().copy()
 
     def render(
         self,
         data: mujoco.MjData,
-        mode: str,
-        hfov_deg: float,
+        camera: str,
+        K: CameraIntrinsics,
         noise: DepthNoiseConfig,
         rng: np.random.Generator,
         *,
         depth: bool = True,
         segmentation: bool = True,
-    ) -> tuple[NDArray[np.uint8], NDArray[np.float32] | None, NDArray[np.float32] | None,
-               NDArray[np.int32] | None, CameraIntrinsics]:
-        """(rgb, noisy depth, exact depth, instance ids, intrinsics); the optional parts are
-        None when not asked for."""
-        K = intrinsics_for_mode(mode, hfov_deg)
-        self.model.cam_fovy[self.cam_id] = K.fovy_deg
+    ) -> tuple[
+        NDArray[np.uint8],
+        NDArray[np.float32] | None,
+        NDArray[np.float32] | None,
+        NDArray[np.int32] | None,
+    ]:
+        """(rgb, noisy depth, exact depth, instance ids); the optional parts are None when not
+        asked for."""
+        i = self.camera_id(camera)
+        rgb = self.render_rgb(data, camera, K)
         r = self.renderer(K.width, K.height)
-        r.update_scene(data, camera=self.cam_id)
-        rgb = r.render().copy()
         depth_true = depth_noisy = ids = None
         if depth:
             r.enable_depth_rendering()
-            r.update_scene(data, camera=self.cam_id)
+            r.update_scene(data, camera=i)
             depth_true = r.render().astype(np.float32)
             r.disable_depth_rendering()
             depth_noisy = apply_depth_noise(depth_true, K, noise, rng)
         if segmentation:
             r.enable_segmentation_rendering()
-            r.update_scene(data, camera=self.cam_id)
+            r.update_scene(data, camera=i)
             seg = r.render()
             r.disable_segmentation_rendering()
             obj, typ = seg[:, :, 0], seg[:, :, 1]
             is_geom = (typ == int(mujoco.mjtObj.mjOBJ_GEOM)) & (obj >= 0)
             ids = np.where(is_geom, self.geom_labels[np.clip(obj, 0, None)], 0).astype(np.int32)
-        return rgb, depth_noisy, depth_true, ids, K
+        return rgb, depth_noisy, depth_true, ids
 
     def close(self) -> None:
         for r in self._renderers.values():

@@ -57,7 +57,12 @@ _SIGN = {"left": 1.0, "right": -1.0}
 # Follower pivot relative to the driver pivot, (x outwards, z): perpendicular to the links at
 # mid-stroke, so the parallelogram stays far from its singular (flat) configuration.
 _FOLLOWER_DIRECTION = np.deg2rad(124.0)
-_FOLLOWER_OFFSET = 0.016  # [m]
+_FOLLOWER_OFFSET = 0.012  # [m]
+# Link axis to the pad's inner face [m]: like the real RG6's, the fingertips reach inwards from
+# the linkage, so the links stay out of the region between the pads except near the palm at
+# wide openings (the link's inner edge clears the pad's plane up to (_INSET - r) / tan(theta)
+# above the pad).
+_INSET = 0.030
 _LINK_RADIUS = 0.004  # [m]
 _MASS_BASE, _MASS_LINK, _MASS_TIP = 1.0, 0.03, 0.05  # [kg]; RG6 total about 1.25 kg
 _ARMATURE = 0.005  # [kg m^2] reflected motor inertia on each driver joint
@@ -201,25 +206,31 @@ def add_rg6(
         rgba=[1.0, 0.2, 0.2, 1.0],
     )
 
-    # The pad hangs inwards of the links by `inset` so the links stay outside the closing region
-    # above the pad (up to their swing at wide openings, as on the real hand).
-    inset = t + _LINK_RADIUS + 0.002  # link axis to the pad's inner face [m]
+    inset = _INSET
     pivot_x = g.width_offset / 2.0 + inset
     fx = _FOLLOWER_OFFSET * np.sin(_FOLLOWER_DIRECTION)
     fz = _FOLLOWER_OFFSET * np.cos(_FOLLOWER_DIRECTION)
     for i, side in enumerate(SIDES):
         s = _SIGN[side]
         axis = [0.0, s, 0.0]  # positive angle opens the finger on both sides
-        driver = base.add_body(name=f"{prefix}{side}_driver_body", pos=[s * pivot_x, 0.0, z0],
-                               gravcomp=gravcomp)
+        driver = base.add_body(
+            name=f"{prefix}{side}_driver_body", pos=[s * pivot_x, 0.0, z0], gravcomp=gravcomp
+        )
         driver.add_joint(
-            name=names.drivers[i], type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis,
-            range=[lo, hi], armature=_ARMATURE, damping=0.05,
+            name=names.drivers[i],
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=axis,
+            range=[lo, hi],
+            armature=_ARMATURE,
+            damping=0.05,
         )
         _link_geom(driver, f"{prefix}{side}_driver_link", L)
         tip = driver.add_body(name=names.tip_bodies[i], pos=[0.0, 0.0, L], gravcomp=gravcomp)
         tip.add_joint(
-            name=names.tips[i], type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, damping=0.01,
+            name=names.tips[i],
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=axis,
+            damping=0.01,
             armature=1e-4,
         )
         pad = tip.add_geom(
@@ -227,37 +238,61 @@ def add_rg6(
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[t / 2, g.finger_height / 2, g.pad_length / 2],
             pos=[-s * (inset - t / 2), 0.0, 0.0],
-            mass=_MASS_TIP,
+            mass=_MASS_TIP / 2,
             rgba=[0.15, 0.15, 0.15, 1.0],
         )
         set_pad_contact(pad, contact)
+        bracket = tip.add_geom(  # joins the pad's back to the links' ends
+            name=f"{prefix}{side}_bracket",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[(inset - t) / 2, g.finger_height / 2, 0.004],
+            pos=[-s * (inset - t) / 2, 0.0, 0.0],
+            mass=_MASS_TIP / 2,
+            rgba=[0.8, 0.8, 0.82, 1.0],
+        )
+        bracket.contype, bracket.conaffinity = GRIPPER_CONTYPE, GRIPPER_CONAFFINITY
         tip.add_site(name=names.pad_sites[i], pos=[-s * inset, 0.0, 0.0], size=[0.003] * 3)
         follower = base.add_body(
-            name=f"{prefix}{side}_follower_body", pos=[s * (pivot_x + fx), 0.0, z0 + fz],
+            name=f"{prefix}{side}_follower_body",
+            pos=[s * (pivot_x + fx), 0.0, z0 + fz],
             gravcomp=gravcomp,
         )
         follower.add_joint(
-            name=names.followers[i], type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, damping=0.01,
+            name=names.followers[i],
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=axis,
+            damping=0.01,
             armature=1e-4,
         )
         _link_geom(follower, f"{prefix}{side}_follower_link", L)
         spec.add_equality(
-            name=names.loops[i], type=mujoco.mjtEq.mjEQ_CONNECT,
-            objtype=mujoco.mjtObj.mjOBJ_BODY, name1=names.tip_bodies[i],
+            name=names.loops[i],
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            name1=names.tip_bodies[i],
             name2=f"{prefix}{side}_follower_body",
             data=[s * fx, 0.0, fz] + [0.0] * 9,
             solref=[0.004, 1.0],
         )
     spec.add_equality(
-        name=names.coupling, type=mujoco.mjtEq.mjEQ_JOINT, objtype=mujoco.mjtObj.mjOBJ_JOINT,
-        name1=names.drivers[1], name2=names.drivers[0], data=[0.0, 1.0] + [0.0] * 10,
+        name=names.coupling,
+        type=mujoco.mjtEq.mjEQ_JOINT,
+        objtype=mujoco.mjtObj.mjOBJ_JOINT,
+        name1=names.drivers[1],
+        name2=names.drivers[0],
+        data=[0.0, 1.0] + [0.0] * 10,
         solref=[0.004, 1.0],
     )
     act = spec.add_actuator(
-        name=names.actuator, trntype=mujoco.mjtTrn.mjTRN_SITE, target=names.pad_sites[0],
-        refsite=names.pad_sites[1], gear=[1.0, 0, 0, 0, 0, 0],
-        ctrlrange=[g.min_width, g.max_width], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-        forcerange=[-force, force], forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        name=names.actuator,
+        trntype=mujoco.mjtTrn.mjTRN_SITE,
+        target=names.pad_sites[0],
+        refsite=names.pad_sites[1],
+        gear=[1.0, 0, 0, 0, 0, 0],
+        ctrlrange=[g.min_width, g.max_width],
+        ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        forcerange=[-force, force],
+        forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
     )
     # Saturates at the grip force once the command is 5 mm below the object's width.
     act.set_to_position(kp=g.max_force / 0.005, dampratio=1.0)
@@ -266,9 +301,12 @@ def add_rg6(
 
 def _link_geom(body: mujoco.MjsBody, name: str, length: float) -> None:
     geom = body.add_geom(
-        name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        fromto=[0.0, 0.0, 0.0, 0.0, 0.0, length], size=[_LINK_RADIUS, 0, 0],
-        mass=_MASS_LINK, rgba=[0.8, 0.8, 0.82, 1.0],
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0.0, 0.0, 0.0, 0.0, 0.0, length],
+        size=[_LINK_RADIUS, 0, 0],
+        mass=_MASS_LINK,
+        rgba=[0.8, 0.8, 0.82, 1.0],
     )
     geom.contype, geom.conaffinity = GRIPPER_CONTYPE, GRIPPER_CONAFFINITY
 
@@ -303,11 +341,25 @@ def rg6_spec(
     if free:
         mount = spec.worldbody.add_body(name=f"{prefix}mount", quat=list(quat), gravcomp=1.0)
         mount.add_freejoint(name=f"{prefix}free")
-        handles = add_rg6(mount, spec, prefix=prefix, gripper=gripper, grip_force=grip_force,
-                          gravcomp=1.0, contact=contact)
+        handles = add_rg6(
+            mount,
+            spec,
+            prefix=prefix,
+            gripper=gripper,
+            grip_force=grip_force,
+            gravcomp=1.0,
+            contact=contact,
+        )
     else:
-        handles = add_rg6(spec.worldbody, spec, prefix=prefix, gripper=gripper,
-                          grip_force=grip_force, quat=quat, contact=contact)
+        handles = add_rg6(
+            spec.worldbody,
+            spec,
+            prefix=prefix,
+            gripper=gripper,
+            grip_force=grip_force,
+            quat=quat,
+            contact=contact,
+        )
     return spec, handles.names
 
 
@@ -315,13 +367,17 @@ def rg6_spec(
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
     i = mujoco.mj_name2id(model, obj, name)
     if i < 0:
-        raise SimulationError(f"the model has no {obj.name[6:].lower()} named {name!r}; was the "
-                              "RG6 added with the same prefix?")
+        raise SimulationError(
+            f"the model has no {obj.name[6:].lower()} named {name!r}; was the "
+            "RG6 added with the same prefix?"
+        )
     return int(i)
 
 
 def set_grip_force(
-    model: mujoco.MjModel, names: RG6Names, force: float,
+    model: mujoco.MjModel,
+    names: RG6Names,
+    force: float,
     gripper: ParallelJawGripper | None = None,
 ) -> None:
     """Set the grip force limit [N] (RG6: 25-120 N) of a compiled model, in place."""
@@ -332,7 +388,9 @@ def set_grip_force(
 
 
 def set_tcp_width(
-    model: mujoco.MjModel, names: RG6Names, width: float,
+    model: mujoco.MjModel,
+    names: RG6Names,
+    width: float,
     gripper: ParallelJawGripper | None = None,
 ) -> None:
     """Move the TCP site to the grasp centre at opening ``width`` [m] (model parameter)."""
@@ -342,7 +400,10 @@ def set_tcp_width(
 
 
 def set_opening(
-    model: mujoco.MjModel, data: mujoco.MjData, names: RG6Names, width: float,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    names: RG6Names,
+    width: float,
     gripper: ParallelJawGripper | None = None,
 ) -> None:
     """Put the fingers at opening ``width`` [m] (all loop joints consistent), command it, and

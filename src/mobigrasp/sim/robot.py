@@ -15,11 +15,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mobigrasp.errors import PlanningError, SimulationError
+from mobigrasp.grasping.gripper import ParallelJawGripper, rg6
 from mobigrasp.robot.protocol import RobotState
 from mobigrasp.sim.base_control import DiffDriveLimiter, go_to_pose_command
 from mobigrasp.sim.dora import ARM_JOINTS, BASE_JOINTS, ArmGains
@@ -149,7 +149,7 @@ class SimRobot:
 
     def drive(self, v: float, omega: float, duration: float) -> RobotState:
         self.command_base(v, omega)
-        self.world.step(int(round(duration / self.world.dt)))
+        self.world.step(round(duration / self.world.dt))
         self.command_base(0.0, 0.0)
         self._wait_base_stopped()
         return self.state()
@@ -164,13 +164,19 @@ class SimRobot:
                     return
 
     def go_to_pose(
-        self, x: float, y: float, yaw: float, *, tolerance: tuple[float, float] = (0.01, 0.02),
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        *,
+        tolerance: tuple[float, float] = (0.01, 0.02),
         timeout: float = 60.0,
     ) -> RobotState:
         t0 = self.world.time
         while self.world.time - t0 < timeout:
-            v, w, done = go_to_pose_command(self.base_pose(), (x, y, yaw), self.spec.base,
-                                            tolerance=tolerance)
+            v, w, done = go_to_pose_command(
+                self.base_pose(), (x, y, yaw), self.spec.base, tolerance=tolerance
+            )
             if done:
                 self.command_base(0.0, 0.0)
                 self._wait_base_stopped()
@@ -184,14 +190,18 @@ class SimRobot:
         )
 
     # --- arm --------------------------------------------------------------------------------
-    def check_trajectory(self, times: ArrayLike, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def check_trajectory(
+        self, times: ArrayLike, q: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Validated (times (T,), q (T, 6)); PlanningError when a waypoint leaves the joint
         limits, a segment's joint speed exceeds the UR10's limit, or the start is not here."""
         t = np.asarray(times, dtype=np.float64)
         qs = np.asarray(q, dtype=np.float64)
         arm = self.spec.arm
         if t.ndim != 1 or qs.shape != (len(t), 6) or len(t) < 2:
-            raise PlanningError(f"a trajectory is times (T,) and q (T, 6), T >= 2; got {t.shape}, {qs.shape}")
+            raise PlanningError(
+                f"a trajectory is times (T,) and q (T, 6), T >= 2; got {t.shape}, {qs.shape}"
+            )
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(qs))):
             raise PlanningError("trajectory has non-finite times or joint values")
         if abs(t[0]) > 1e-12 or np.any(np.diff(t) <= 0):
@@ -200,7 +210,9 @@ class SimRobot:
         speed = np.abs(np.diff(qs, axis=0)) / np.diff(t)[:, None]
         over = speed > arm.qd_max * (1 + 1e-9)
         if np.any(over):
-            k, j = np.argwhere(over)[np.argmax(speed[over] / np.broadcast_to(arm.qd_max, speed.shape)[over])]
+            k, j = np.argwhere(over)[
+                np.argmax(speed[over] / np.broadcast_to(arm.qd_max, speed.shape)[over])
+            ]
             raise PlanningError(
                 f"trajectory refused: joint {arm.joint_names[j]} would move at {speed[k, j]:.3f} "
                 f"rad/s between waypoints {k} and {k + 1} (t = {t[k]:.3f}-{t[k + 1]:.3f} s), above "
@@ -210,13 +222,15 @@ class SimRobot:
         if np.any(dev > self.start_tolerance):
             j = int(np.argmax(dev))
             raise PlanningError(
-                f"trajectory starts {dev[j]:.3f} rad away from the arm's joint {arm.joint_names[j]} "
+                f"trajectory starts {dev[j]:.3f} rad away from the arm's joint "
+                f"{arm.joint_names[j]} "
                 f"(tolerance {self.start_tolerance} rad); start it at the current joints"
             )
         return t, qs
 
     def start_trajectory(self, times: ArrayLike, q: ArrayLike) -> None:
-        """Check and begin following a trajectory; returns at once (see :meth:`execute_trajectory`)."""
+        """Check and begin following a trajectory; returns at once (see
+        :meth:`execute_trajectory`)."""
         t, qs = self.check_trajectory(times, q)
         self._traj = (self.world.time, t, qs)
 
@@ -230,14 +244,16 @@ class SimRobot:
         self.start_trajectory(times, q)
         while self._traj is not None:
             self.world.step(10)
-        self.world.step(int(round(settle / self.world.dt)))
+        self.world.step(round(settle / self.world.dt))
         return self.state()
 
     # --- gripper ----------------------------------------------------------------------------
     def set_gripper(self, width: float, force: float = 40.0, timeout: float = 3.0) -> RobotState:
         g = self.spec_gripper
         if not (g.min_width - 1e-9 <= width <= g.max_width + 1e-9):
-            raise PlanningError(f"gripper width {width} m is outside [{g.min_width}, {g.max_width}] m")
+            raise PlanningError(
+                f"gripper width {width} m is outside [{g.min_width}, {g.max_width}] m"
+            )
         force = float(np.clip(force, g.min_force, g.max_force))
         m, d = self.world.model, self.world.data
         set_grip_force(m, self.gripper_names, force)
@@ -255,7 +271,6 @@ class SimRobot:
         return self.state()
 
     @property
-    def spec_gripper(self):  # the gripper model the RG6 body follows
-        from mobigrasp.grasping.gripper import rg6
-
+    def spec_gripper(self) -> ParallelJawGripper:
+        """The gripper model the simulated RG6 follows (stroke and force limits)."""
         return rg6()

@@ -21,7 +21,13 @@ from mobigrasp.errors import SimulationError
 from mobigrasp.geometry import quaternion_from_matrix
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.robot.specs import DoraSpec
-from mobigrasp.sim.camera import CV_FROM_MJ, CameraConfig, intrinsics_for_mode, look_at
+from mobigrasp.sim.camera import (
+    CV_FROM_MJ,
+    CameraConfig,
+    WristCameraConfig,
+    intrinsics_for_mode,
+    look_at,
+)
 from mobigrasp.sim.convex import ConvexConfig
 from mobigrasp.sim.dora import WORLD_CONAFFINITY, WORLD_CONTYPE, add_dora
 from mobigrasp.sim.objects import add_object_body, place_on_table
@@ -30,6 +36,8 @@ from mobigrasp.sim.physics import ContactSettings, apply_options
 __all__ = [
     "CAMERA_NAME",
     "DEFAULT_ARM_Q",
+    "RIGHT_CAMERA_NAME",
+    "WRIST_CAMERA_NAME",
     "SceneConfig",
     "TableConfig",
     "build_spec",
@@ -38,6 +46,8 @@ __all__ = [
 ]
 
 CAMERA_NAME = "zed2"
+RIGHT_CAMERA_NAME = "zed2_right"  # the stereo pair's right eye, baseline along x
+WRIST_CAMERA_NAME = "wrist"
 DEFAULT_ARM_Q = DoraSpec().q_ready
 
 
@@ -67,7 +77,9 @@ class SceneConfig:
         arm_q: (6,) initial arm joints [rad].
         gripper_width: initial opening [m].
         settle_time: at most this long [s] of physics to let objects come to rest.
-        table, camera, physics, convex: nested settings.
+        shadows: the key light casts shadows (more realistic; with software EGL rendering
+            about 0.35 s more per frame whatever the resolution).
+        table, camera, wrist_camera, physics, convex: nested settings.
     """
 
     seed: int = 0
@@ -82,8 +94,10 @@ class SceneConfig:
     arm_q: tuple[float, ...] = DEFAULT_ARM_Q
     gripper_width: float = field(default=0.10, metadata=bounds(0.0, 0.16))
     settle_time: float = field(default=1.5, metadata=bounds(0.0, 30.0))
+    shadows: bool = False
     table: TableConfig = field(default_factory=TableConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
+    wrist_camera: WristCameraConfig = field(default_factory=WristCameraConfig)
     physics: ContactSettings = field(default_factory=ContactSettings)
     convex: ConvexConfig = field(default_factory=ConvexConfig)
 
@@ -99,12 +113,31 @@ def load_scene_config(path: str | Path) -> SceneConfig:
     return load_toml(SceneConfig, path)
 
 
-def resolve_objects(names: Sequence[str]) -> list[ObjectModel]:
-    """Object models for library names: the thesis' primitives (box, bottle, carton,
-    medicine_box) by name."""
-    from mobigrasp.objects.primitives import thesis_object
+def resolve_objects(
+    names: Sequence[str], library_root: str | Path | None = None
+) -> list[ObjectModel]:
+    """Object models for names: from the object library at ``library_root`` (default: the
+    library's default root, when it exists) if it holds the name, else the thesis' primitives
+    (box, bottle, carton, medicine_box). Unknown names raise UnknownObjectError."""
+    from mobigrasp.errors import UnknownObjectError
+    from mobigrasp.objects.library import ObjectLibrary, default_root
+    from mobigrasp.objects.primitives import THESIS_OBJECTS, thesis_object
 
-    return [thesis_object(n) for n in names]
+    root = Path(library_root) if library_root is not None else default_root()
+    library = ObjectLibrary(root) if root.is_dir() else None
+    out = []
+    for n in names:
+        if library is not None and n in library:
+            out.append(library.load(n))
+        elif n in THESIS_OBJECTS:
+            out.append(thesis_object(n))
+        else:
+            have = sorted(set(THESIS_OBJECTS) | set(library.names() if library else []))
+            raise UnknownObjectError(
+                f"no object {n!r} in the library at {root} nor among the thesis' primitives; "
+                f"known: {', '.join(have)}"
+            )
+    return out
 
 
 def _add_table(spec: mujoco.MjSpec, t: TableConfig) -> None:
@@ -131,7 +164,7 @@ def _add_table(spec: mujoco.MjSpec, t: TableConfig) -> None:
         leg.contype, leg.conaffinity = WORLD_CONTYPE, WORLD_CONAFFINITY
 
 
-def _add_environment(spec: mujoco.MjSpec) -> None:
+def _add_environment(spec: mujoco.MjSpec, shadows: bool) -> None:
     tex = spec.add_texture(
         name="floor",
         type=mujoco.mjtTexture.mjTEXTURE_2D,
@@ -147,8 +180,13 @@ def _add_environment(spec: mujoco.MjSpec) -> None:
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[6, 6, 0.05], material="floor"
     )
     floor.contype, floor.conaffinity = WORLD_CONTYPE, WORLD_CONAFFINITY
-    spec.worldbody.add_light(name="key", pos=[1.0, -1.0, 3.5], dir=[-0.2, 0.2, -1.0])
-    spec.worldbody.add_light(name="fill", pos=[-2.0, 1.5, 3.0], dir=[0.5, -0.3, -1.0])
+    spec.worldbody.add_light(
+        name="key", pos=[1.0, -1.0, 3.5], dir=[-0.2, 0.2, -1.0], castshadow=shadows
+    )
+    spec.worldbody.add_light(
+        name="fill", pos=[-2.0, 1.5, 3.0], dir=[0.5, -0.3, -1.0], castshadow=False
+    )
+    spec.visual.quality.shadowsize = 2048
     spec.visual.global_.offwidth = 2208
     spec.visual.global_.offheight = 1242
     spec.visual.map.znear = 0.01
@@ -157,15 +195,35 @@ def _add_environment(spec: mujoco.MjSpec) -> None:
     spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
 
 
-def _add_camera(spec: mujoco.MjSpec, c: CameraConfig) -> None:
-    T_world_cv = look_at(c.position, c.target, c.up).matrix
-    T_world_mj = T_world_cv @ CV_FROM_MJ
-    spec.worldbody.add_camera(
-        name=CAMERA_NAME,
-        pos=[float(v) for v in T_world_mj[:3, 3]],
-        quat=[float(v) for v in quaternion_from_matrix(T_world_mj[:3, :3])],
-        fovy=intrinsics_for_mode(c.mode, c.hfov_deg).fovy_deg,
+def _mj_camera(
+    body: mujoco.MjsBody, name: str, T_parent_cv: NDArray[np.float64], fovy: float
+) -> None:
+    T_mj = T_parent_cv @ CV_FROM_MJ
+    body.add_camera(
+        name=name,
+        pos=[float(v) for v in T_mj[:3, 3]],
+        quat=[float(v) for v in quaternion_from_matrix(T_mj[:3, :3])],
+        fovy=fovy,
     )
+
+
+def _add_cameras(spec: mujoco.MjSpec, c: CameraConfig) -> None:
+    T_world_cv = look_at(c.position, c.target, c.up).matrix
+    fovy = intrinsics_for_mode(c.mode, c.hfov_deg).fovy_deg
+    _mj_camera(spec.worldbody, CAMERA_NAME, T_world_cv, fovy)
+    T_right = T_world_cv.copy()
+    T_right[:3, 3] += T_world_cv[:3, 0] * c.noise.baseline
+    _mj_camera(spec.worldbody, RIGHT_CAMERA_NAME, T_right, fovy)
+
+
+def _add_wrist_camera(flange: mujoco.MjsBody, c: WristCameraConfig) -> None:
+    t = np.radians(c.tilt_deg)
+    T = np.eye(4)
+    T[:3, :3] = np.array(
+        [[1.0, 0.0, 0.0], [0.0, np.cos(t), -np.sin(t)], [0.0, np.sin(t), np.cos(t)]]
+    )
+    T[:3, 3] = c.position
+    _mj_camera(flange, WRIST_CAMERA_NAME, T, intrinsics_for_mode(c.mode, c.hfov_deg).fovy_deg)
 
 
 def build_spec(
@@ -192,13 +250,14 @@ def build_spec(
     spec.modelname = "dora_scene"
     spec.compiler.degree = False
     apply_options(spec, config.physics)
-    _add_environment(spec)
+    _add_environment(spec, config.shadows)
     _add_table(spec, config.table)
     if config.robot:
         flange = add_dora(spec, dora)
         from mobigrasp.sim.rg6 import add_rg6
 
         add_rg6(flange, spec, prefix="rg6/", contact=config.physics)
+        _add_wrist_camera(flange, config.wrist_camera)
     rng = np.random.default_rng(config.seed)
     free = [m for m in objects if m.name not in placements]
     t = config.table
@@ -219,7 +278,8 @@ def build_spec(
             raise SimulationError(f"placement of {name!r} must be a (4, 4) matrix, got {T.shape}")
         poses[name] = T
     for i, m in enumerate(objects):
-        add_object_body(spec, m, poses[m.name], index=i, convex=config.convex,
-                        contact=config.physics)
-    _add_camera(spec, config.camera)
+        add_object_body(
+            spec, m, poses[m.name], index=i, convex=config.convex, contact=config.physics
+        )
+    _add_cameras(spec, config.camera)
     return spec, poses

@@ -34,7 +34,9 @@ def tag36h11_image(tag_id: int, cell_px: int = 8, quiet_cells: int = 1) -> NDArr
     if not 0 <= int(tag_id) < TAG36H11_COUNT:
         raise SimulationError(f"tag36h11 id {tag_id} is outside [0, {TAG36H11_COUNT - 1}]")
     if cell_px < 1 or quiet_cells < 0:
-        raise SimulationError(f"cell_px must be >= 1 and quiet_cells >= 0, got {cell_px}, {quiet_cells}")
+        raise SimulationError(
+            f"cell_px must be >= 1 and quiet_cells >= 0, got {cell_px}, {quiet_cells}"
+        )
     import cv2
 
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)

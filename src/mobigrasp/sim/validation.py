@@ -32,7 +32,7 @@ from scipy.spatial.transform import Rotation
 from mobigrasp.config import bounds
 from mobigrasp.errors import ConfigError, GraspError, SimulationError
 from mobigrasp.grasping.grasp_set import GraspSet
-from mobigrasp.grasping.gripper import ParallelJawGripper, get_gripper
+from mobigrasp.grasping.gripper import get_gripper
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.parallel import Backend, run_jobs
 from mobigrasp.sim.grasp_scene import GraspScene, build_grasp_scene
@@ -72,6 +72,8 @@ class ValidationConfig:
             of ``shake_frequency`` per axis, at least one (0: no shake).
         gripper: gripper name (only linkage grippers are simulated: ``rg6``).
         skip_infeasible: report objects heavier than the friction capacity without simulating.
+        pedestal_blocks_hand: the pedestal collides with the hand too (physically honest);
+            False makes it support the object only, so grasps from below are not penalised.
         contact: solver and contact settings.
     """
 
@@ -93,6 +95,7 @@ class ValidationConfig:
     hold_time: float = field(default=0.2, metadata=bounds(0.0, 5.0))
     gripper: str = "rg6"
     skip_infeasible: bool = True
+    pedestal_blocks_hand: bool = True
     contact: ContactSettings = field(default_factory=ContactSettings)
 
 
@@ -155,10 +158,13 @@ class ValidationResult:
         """A JSON-friendly summary (no per-trial records)."""
         s = self.sim_success
         return {
-            "object": self.object_name, "gripper": self.gripper, "grasps": len(self.grasps),
+            "object": self.object_name,
+            "gripper": self.gripper,
+            "grasps": len(self.grasps),
             "trials": len(self.trials),
             "mean_success": float(np.mean(s)) if len(s) else None,
-            "held_any": int(np.sum(s > 0)), "object_reason": self.object_reason,
+            "held_any": int(np.sum(s > 0)),
+            "object_reason": self.object_reason,
             "reasons": dict(Counter(r.reason for r in self.trials)),
             "wall_time": round(self.wall_time, 3),
         }
@@ -166,26 +172,55 @@ class ValidationResult:
     def to_dict(self) -> dict[str, Any]:
         """Summary plus per-grasp success and reasons and every trial record."""
         return {
-            **self.summary(), "sim_success": self.sim_success.tolist(),
-            "grasp_reasons": list(self.reasons), "records": [asdict(r) for r in self.trials],
+            **self.summary(),
+            "sim_success": self.sim_success.tolist(),
+            "grasp_reasons": list(self.reasons),
+            "records": [asdict(r) for r in self.trials],
         }
 
 
-def friction_capacity(model: ObjectModel, gripper: ParallelJawGripper, force: float) -> float:
+def friction_capacity(model: ObjectModel, force: float) -> float:
     """[N] the largest weight two pads hold by friction alone: ``2 mu force``."""
     return 2.0 * float(model.physical.friction[0]) * float(force)
 
 
-def _pose_to_mocap(T: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(T[:3, :3]).ravel())
-    return np.array(T[:3, 3]), q
+def _mocap_path(T: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Positions (n, 3) and w-first quaternions (n, 4) of poses T (n, 4, 4)."""
+    q = Rotation.from_matrix(T[:, :3, :3]).as_quat()
+    return np.ascontiguousarray(T[:, :3, 3]), np.ascontiguousarray(q[:, [3, 0, 1, 2]])
 
 
 def _translate(T: NDArray[np.float64], d: NDArray[np.float64]) -> NDArray[np.float64]:
     out = np.array(T)
     out[:3, 3] += d
     return out
+
+
+def _line(T: NDArray[np.float64], d: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """(n, 4, 4) poses from T towards T translated by d [m], the last one at the end."""
+    u = np.arange(1, n + 1) / n
+    out = np.repeat(T[None], n, axis=0)
+    out[:, :3, 3] += u[:, None] * d
+    return out
+
+
+def _shake(
+    T_world_grasp: NDArray[np.float64],
+    T_grasp_flange: NDArray[np.float64],
+    axis: int,
+    amplitude: float,
+    cycles: int,
+    n: int,
+) -> NDArray[np.float64]:
+    """(n, 4, 4) flange poses of a windowed sine along (axis 0-2) or about (3-5) a grasp axis."""
+    u = np.arange(1, n + 1) / n
+    a = amplitude * np.sin(2 * np.pi * cycles * u) * np.sin(np.pi * u)
+    delta = np.repeat(np.eye(4)[None], n, axis=0)
+    if axis < 3:
+        delta[:, axis, 3] = a
+    else:
+        delta[:, :3, :3] = Rotation.from_rotvec(a[:, None] * np.eye(3)[axis - 3]).as_matrix()
+    return np.einsum("ij,njk,kl->nil", T_world_grasp, delta, T_grasp_flange)
 
 
 class _Trial:
@@ -198,10 +233,8 @@ class _Trial:
         self.dt = self.m.opt.timestep
         self.t = 0.0
 
-    def _set_hand(self, T_world_flange: NDArray[np.float64]) -> None:
-        pos, quat = _pose_to_mocap(T_world_flange)
-        self.d.mocap_pos[self.scene.mocap] = pos
-        self.d.mocap_quat[self.scene.mocap] = quat
+    def _n(self, duration: float) -> int:
+        return max(1, round(duration / self.dt))
 
     def _step(self, n: int = 1) -> None:
         mujoco.mj_step(self.m, self.d, nstep=n)
@@ -212,18 +245,24 @@ class _Trial:
             np.all(np.isfinite(self.d.qpos))
         )
 
-    def _move(self, T_path: Any, duration: float, watch: bool = False) -> bool:
-        """Follow ``T_path(s)`` for s in (0, 1]; with ``watch`` stop early (False) on a drop."""
-        n = max(1, int(round(duration / self.dt)))
+    def _move(self, poses: NDArray[np.float64], watch: bool = False) -> bool:
+        """Drive the hand's mocap target through ``poses`` (n, 4, 4), one per step; with
+        ``watch``, stop early and return False once no pad has touched the object for 0.1 s."""
+        pos, quat = _mocap_path(poses)
+        k = self.scene.mocap
+        mocap_pos, mocap_quat = self.d.mocap_pos, self.d.mocap_quat
         lost = 0
-        for i in range(1, n + 1):
-            self._set_hand(T_path(i / n))
-            self._step()
-            if watch and i % 5 == 0:
+        for i in range(len(poses)):
+            mocap_pos[k] = pos[i]
+            mocap_quat[k] = quat[i]
+            mujoco.mj_step(self.m, self.d)
+            if watch and i % 5 == 4:
                 left, right = self.scene.pad_contacts(self.d)
                 lost = 0 if (left or right) else lost + 5
                 if lost * self.dt >= 0.1:
+                    self.t += (i + 1) * self.dt
                     return False
+        self.t += len(poses) * self.dt
         return True
 
     def run(
@@ -232,26 +271,26 @@ class _Trial:
         """(success, reason, slip [m], final width [m]) of a grasp aimed at ``T_world_grasp``."""
         s, cfg, g = self.scene, self.cfg, self.scene.gripper
         m, d = self.m, self.d
-        s.set_pedestal(True)
+        s.set_pedestal(True, cfg.pedestal_blocks_hand)
         d.qpos[:] = s.qpos0
         w_close = float(np.clip(width, g.min_width, g.max_width))
         w_open = float(min(w_close + cfg.clearance, g.max_width))
         T_flange = T_world_grasp @ g.T_grasp_flange(w_close)
         approach = T_world_grasp[:3, 0]
         T_pre = _translate(T_flange, -cfg.pregrasp_distance * approach)
-        pos, quat = _pose_to_mocap(T_pre)
-        d.qpos[s.hand_free_qpos : s.hand_free_qpos + 3] = pos
-        d.qpos[s.hand_free_qpos + 3 : s.hand_free_qpos + 7] = quat
-        self._set_hand(T_pre)
+        pos, quat = _mocap_path(T_pre[None])
+        d.qpos[s.hand_free_qpos : s.hand_free_qpos + 3] = pos[0]
+        d.qpos[s.hand_free_qpos + 3 : s.hand_free_qpos + 7] = quat[0]
+        d.mocap_pos[s.mocap], d.mocap_quat[s.mocap] = pos[0], quat[0]
         set_opening(m, d, s.names, w_open, g)
         if s.hand_object_penetration(d) > 0.003:
             return False, "pre-grasp pose collides", None, w_open
         # approach
         dist = cfg.pregrasp_distance
-        self._move(lambda u: _translate(T_pre, u * dist * approach), dist / cfg.approach_speed)
+        self._move(_line(T_pre, dist * approach, self._n(dist / cfg.approach_speed)))
         # close
         d.ctrl[s.actuator] = g.min_width
-        self._step(max(1, int(round(cfg.close_time / self.dt))))
+        self._step(self._n(cfg.close_time))
         if self._unstable():
             return False, "simulation unstable", None, None
         left, right = s.pad_contacts(d)
@@ -260,7 +299,7 @@ class _Trial:
             return False, "missed (fingers closed without holding)", None, width_now
         # lift off the pedestal, then take the pedestal away
         up = np.array([0.0, 0.0, cfg.lift_height])
-        held = self._move(lambda u: _translate(T_flange, u * up), cfg.lift_time, watch=True)
+        held = self._move(_line(T_flange, up, self._n(cfg.lift_time)), watch=True)
         s.set_pedestal(False)
         T_lift = _translate(T_flange, up)
         if not held:
@@ -268,30 +307,23 @@ class _Trial:
         T_hand_obj0 = np.linalg.inv(self._flange()) @ s.object_pose(d)
         # shake along and about each grasp axis
         if cfg.shake_duration > 0:
-            cycles = max(1, int(round(cfg.shake_frequency * cfg.shake_duration / 6)))
+            cycles = max(1, round(cfg.shake_frequency * cfg.shake_duration / 6))
             seg = cycles / cfg.shake_frequency  # whole cycles per axis at the set frequency
             T_grasp_lift = _translate(T_world_grasp, up)
             T_gf = g.T_grasp_flange(w_close)
             for k, axis in enumerate(SHAKE_AXES):
-                def path(u: float, k: int = k) -> NDArray[np.float64]:
-                    a = np.sin(2 * np.pi * cycles * u) * np.sin(np.pi * u)
-                    delta = np.eye(4)
-                    if k < 3:
-                        delta[k, 3] = cfg.shake_amplitude * a
-                    else:
-                        delta[:3, :3] = Rotation.from_rotvec(
-                            cfg.shake_angle * a * np.eye(3)[k - 3]
-                        ).as_matrix()
-                    return T_grasp_lift @ delta @ T_gf
-
-                if not self._move(path, seg, watch=True):
+                amplitude = cfg.shake_amplitude if k < 3 else cfg.shake_angle
+                poses = _shake(T_grasp_lift, T_gf, k, amplitude, cycles, self._n(seg))
+                if not self._move(poses, watch=True):
                     return False, f"dropped while shaking ({axis})", None, self._width()
-        self._move(lambda u: T_lift, cfg.hold_time)
+        self._move(np.repeat(T_lift[None], self._n(cfg.hold_time), axis=0))
         if self._unstable():
             return False, "simulation unstable", None, None
-        slip = float(np.linalg.norm(
-            (np.linalg.inv(self._flange()) @ s.object_pose(d))[:3, 3] - T_hand_obj0[:3, 3]
-        ))
+        slip = float(
+            np.linalg.norm(
+                (np.linalg.inv(self._flange()) @ s.object_pose(d))[:3, 3] - T_hand_obj0[:3, 3]
+            )
+        )
         left, right = s.pad_contacts(d)
         if left and right:
             return True, "held", slip, self._width()
@@ -337,12 +369,13 @@ def validate_grasps(
     config: ValidationConfig | None = None,
     *,
     seed: int = 0,
+    progress: bool = False,
 ) -> ValidationResult:
     """Execute every grasp of ``grasps`` (object frame) on ``model`` in physics, ``trials`` times.
 
     Objects the gripper cannot hold (heavier than its friction capacity, with
     ``skip_infeasible``) and grasps wider than the stroke are reported in ``object_reason`` /
-    ``reasons`` with success 0, not raised.
+    ``reasons`` with success 0, not raised. ``progress`` shows a bar over the grasps (stderr).
 
     Raises:
         ConfigError: the gripper is unknown or has no MuJoCo model, or the grip force is outside
@@ -379,12 +412,19 @@ def validate_grasps(
 
     def done(object_reason: str | None) -> ValidationResult:
         return ValidationResult(
-            model.name, gripper.name, grasps.with_sim_success(success), tuple(reasons),
-            tuple(records), object_reason, time.perf_counter() - start,
+            model.name,
+            gripper.name,
+            grasps.with_sim_success(success),
+            tuple(reasons),
+            tuple(records),
+            object_reason,
+            time.perf_counter() - start,
         )
 
+    if n == 0:
+        return done(None)
     weight = model.physical.mass * GRAVITY
-    capacity = friction_capacity(model, gripper, cfg.grip_force)
+    capacity = friction_capacity(model, cfg.grip_force)
     heavy = None
     if weight > capacity:
         heavy = (
@@ -394,20 +434,28 @@ def validate_grasps(
         if cfg.skip_infeasible:
             reasons[:] = [heavy] * n
             return done(heavy)
-    wide = grasps.widths > gripper.max_width + 1e-9
+    w = grasps.widths
+    bad = ~np.isfinite(w) | (w < 0.0)
+    wide = ~bad & (w > gripper.max_width + 1e-9)
+    for i in np.nonzero(bad)[0]:
+        reasons[i] = f"invalid width {w[i]} m (must be a finite opening >= 0)"
     for i in np.nonzero(wide)[0]:
-        reasons[i] = (
-            f"wider than the stroke: {grasps.widths[i]:.3f} m > {gripper.max_width} m"
-        )
+        reasons[i] = f"wider than the stroke: {w[i]:.3f} m > {gripper.max_width} m"
+    wide |= bad
     if np.all(wide):
-        return done(heavy or ("wider than the stroke" if n else None))
+        return done(
+            heavy or ("no grasp has a usable width" if np.any(bad) else "wider than the stroke")
+        )
     try:
         scene = build_grasp_scene(model, gripper, grip_force=cfg.grip_force, contact=cfg.contact)
     except SimulationError as e:
         reasons[:] = [r or str(e) for r in reasons]
         return done(str(e))
     trial = _Trial(scene, cfg)
-    for i in np.nonzero(~wide)[0]:
+    from tqdm import tqdm
+
+    todo = np.nonzero(~wide)[0]
+    for i in tqdm(todo, desc=model.name, unit="grasp", disable=not progress, leave=False):
         mine = []
         for k in range(cfg.trials):
             offset, rotvec, scale = _perturbation(cfg, seed, int(i), k)
@@ -420,10 +468,20 @@ def validate_grasps(
             mujoco.mj_resetData(scene.model, trial.d)
             trial.t = 0.0
             ok, why, slip, width = trial.run(T_world_grasp, float(grasps.widths[i]))
-            mine.append(TrialRecord(
-                int(i), k, ok, why, tuple(offset.tolist()), tuple(rotvec.tolist()),  # type: ignore[arg-type]
-                scale, slip, width, round(trial.t, 6),
-            ))
+            mine.append(
+                TrialRecord(
+                    int(i),
+                    k,
+                    ok,
+                    why,
+                    tuple(offset.tolist()),
+                    tuple(rotvec.tolist()),  # type: ignore[arg-type]
+                    scale,
+                    slip,
+                    width,
+                    round(trial.t, 6),
+                )
+            )
         scene.set_friction_scale(1.0)
         records.extend(mine)
         success[i] = np.mean([r.success for r in mine])
@@ -456,5 +514,6 @@ def validate_many(
         if not isinstance(m, ObjectModel) or not isinstance(g, GraspSet):
             raise GraspError("validate_many takes (ObjectModel, GraspSet) pairs")
     jobs = [(m, g, cfg, seed) for m, g in items]
-    return run_jobs(_validate_job, jobs, backend=backend, workers=workers,
-                    desc="validate", progress=progress)
+    return run_jobs(
+        _validate_job, jobs, backend=backend, workers=workers, desc="validate", progress=progress
+    )

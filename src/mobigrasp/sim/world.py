@@ -5,6 +5,7 @@ from __future__ import annotations
 import time as _time
 import warnings
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -14,9 +15,18 @@ from mobigrasp.errors import SimulationError
 from mobigrasp.geometry import RigidTransform
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.robot.specs import DoraSpec
+from mobigrasp.sim.camera import intrinsics_for_mode
 from mobigrasp.sim.dora import ARM_JOINTS, BASE_JOINTS
 from mobigrasp.sim.render import FrameRenderer, SimFrame
-from mobigrasp.sim.scene import CAMERA_NAME, SceneConfig, build_spec, resolve_objects
+from mobigrasp.sim.scene import (
+    CAMERA_NAME,
+    RIGHT_CAMERA_NAME,
+    WRIST_CAMERA_NAME,
+    SceneConfig,
+    build_spec,
+    resolve_objects,
+)
+from mobigrasp.sim.stereo import stereo_depth
 
 __all__ = ["SimWorld"]
 
@@ -26,13 +36,14 @@ class SimWorld:
 
     Args:
         config: the scene (default :class:`SceneConfig`).
-        objects: the object models; default: ``resolve_objects(config.objects)``.
+        objects: the object models; default: ``resolve_objects(config.objects, library)``.
         placements: object name -> ``T_world_object`` (4, 4) to use instead of a random pose.
         dora: the robot's specification (default :class:`DoraSpec`).
         settle: step physics until the objects rest (at most ``config.settle_time``).
         realtime: :meth:`step` sleeps so simulated time keeps pace with the wall clock.
         penetration_tol: objects interpenetrating anything deeper than this [m] are lifted
             out (with a warning) before settling.
+        library: object library root for ``config.objects`` (default: the library's default).
 
     Attributes:
         model, data: MuJoCo's compiled model and state. robot: the :class:`SimRobot` (None
@@ -49,10 +60,11 @@ class SimWorld:
         settle: bool = True,
         realtime: bool = False,
         penetration_tol: float = 0.002,
+        library: str | Path | None = None,
     ) -> None:
         self.config = config or SceneConfig()
         self.dora = dora or DoraSpec()
-        models = list(resolve_objects(self.config.objects) if objects is None else objects)
+        models = list(resolve_objects(self.config.objects, library) if objects is None else objects)
         self.spec, self.initial_poses = build_spec(
             self.config, models, placements=placements, dora=self.dora
         )
@@ -74,7 +86,7 @@ class SimWorld:
 
             self.robot = SimRobot(self)
         labels = (*self.object_names, "table", *(("robot",) if self.config.robot else ()))
-        self._renderer = FrameRenderer(self.model, CAMERA_NAME, self._geom_labels(labels), labels)
+        self._renderer = FrameRenderer(self.model, self._geom_labels(labels), labels)
         self.fix_penetrations(penetration_tol)
         if settle:
             self.settle(self.config.settle_time)
@@ -94,7 +106,11 @@ class SimWorld:
 
     def _geom_labels(self, labels: tuple[str, ...]) -> NDArray[np.int32]:
         m = self.model
-        root_label = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n): i + 1 for i, n in enumerate(labels) if n != "robot"}
+        root_label = {
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n): i + 1
+            for i, n in enumerate(labels)
+            if n != "robot"
+        }
         if "robot" in labels:
             root_label[m.body("base").id] = labels.index("robot") + 1
         roots = m.body_rootid[m.geom_bodyid]
@@ -117,13 +133,16 @@ class SimWorld:
                     if b in body_to_obj and -c.dist > tol:
                         name = body_to_obj[b]
                         if -c.dist > depth.get(name, (0.0, ""))[0]:
-                            depth[name] = (-float(c.dist), m.body(int(m.body_rootid[other])).name or "world")
+                            depth[name] = (
+                                -float(c.dist),
+                                m.body(int(m.body_rootid[other])).name or "world",
+                            )
             if not depth:
                 break
-            for name, (pen, other) in depth.items():
+            for name, (pen, touched) in depth.items():
                 if name not in moved:
                     warnings.warn(
-                        f"object {name!r} interpenetrates {other!r} by {pen * 1000:.1f} mm; "
+                        f"object {name!r} interpenetrates {touched!r} by {pen * 1000:.1f} mm; "
                         "lifting it out and letting it settle",
                         stacklevel=3,
                     )
@@ -169,7 +188,7 @@ class SimWorld:
         """Step until every object moves slower than ``speed_tol`` [m/s] for 0.1 s, or for
         ``max_time`` [s]. Returns the time spent [s]."""
         t0, quiet = self.time, 0.0
-        chunk = max(1, int(round(0.02 / self.dt)))
+        chunk = max(1, round(0.02 / self.dt))
         while self.time - t0 < max_time:
             self.step(chunk)
             quiet = quiet + chunk * self.dt if self.object_speed() < speed_tol else 0.0
@@ -201,21 +220,46 @@ class SimWorld:
     @property
     def T_world_camera(self) -> RigidTransform:
         """The fixed camera's OpenCV frame in the world."""
-        return self._renderer.T_world_camera(self.data)
+        return self.camera_pose(CAMERA_NAME)
+
+    def camera_pose(self, camera: str = CAMERA_NAME) -> RigidTransform:
+        """``T_world_<camera>`` (OpenCV frame) of ``zed2``, ``zed2_right`` or ``wrist``."""
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+        return self._renderer.T_world_camera(self.data, camera)
 
     # --- rendering --------------------------------------------------------------------------
     def render(
-        self, mode: str | None = None, *, depth: bool = True, segmentation: bool = True
+        self,
+        mode: str | None = None,
+        *,
+        camera: str = CAMERA_NAME,
+        depth: bool = True,
+        segmentation: bool = True,
     ) -> SimFrame:
-        """Render the fixed camera at ``mode`` (default the config's) with ground truth."""
-        cam = self.config.camera
+        """Render ``camera`` (the fixed ``zed2`` or the ``wrist`` camera) at ``mode`` (default
+        the camera config's) with ground truth.
+
+        Depth comes from the config's ``depth_source``: the noise model, or for the fixed
+        camera with ``stereo`` a right-eye render and StereoSGBM.
+        """
+        if camera == WRIST_CAMERA_NAME:
+            wc = self.config.wrist_camera
+            hfov, noise, source, default_mode = wc.hfov_deg, wc.noise, "model", wc.mode
+        else:
+            cam = self.config.camera
+            hfov, noise, source, default_mode = cam.hfov_deg, cam.noise, cam.depth_source, cam.mode
+        K = intrinsics_for_mode(mode or default_mode, hfov)
         mujoco.mj_forward(self.model, self.data)
-        rgb, dn, dt, ids, K = self._renderer.render(
-            self.data, mode or cam.mode, cam.hfov_deg, cam.noise, self._rng,
-            depth=depth, segmentation=segmentation,
+        rgb, dn, dt, ids = self._renderer.render(
+            self.data, camera, K, noise, self._rng, depth=depth, segmentation=segmentation
         )
-        T_wc = self._renderer.T_world_camera(self.data)
-        T_cw = T_wc.inverse()
+        if depth and source == "stereo" and camera == CAMERA_NAME:
+            right = self._renderer.render_rgb(self.data, RIGHT_CAMERA_NAME, K)
+            dn = stereo_depth(
+                rgb, right, K, noise.baseline, min_depth=noise.min_depth, max_depth=noise.max_depth
+            )
+        T_cw = self._renderer.T_world_camera(self.data, camera).inverse()
         H, W = rgb.shape[:2]
         nan = np.full((H, W), np.nan, np.float32)
         return SimFrame(
@@ -226,16 +270,23 @@ class SimWorld:
             instance_ids=ids if ids is not None else np.zeros((H, W), np.int32),
             labels=self._renderer.labels,
             T_camera_world=T_cw,
-            T_camera_base=(T_cw @ self.T_world_base) if self.config.robot else None,
+            T_camera_base=(T_cw @ self.T_world_base.renamed(child="base"))
+            if self.config.robot
+            else None,
             T_camera_objects={n: T_cw @ self.T_world_object(n) for n in self.object_names},
             time=self.time,
             mode=f"{W}x{H}",
-            camera=CAMERA_NAME,
+            camera=camera,
         )
 
     def render_overview(
-        self, width: int = 1280, height: int = 720, *, azimuth: float = -130.0,
-        elevation: float = -30.0, distance: float | None = None,
+        self,
+        width: int = 1280,
+        height: int = 720,
+        *,
+        azimuth: float = -130.0,
+        elevation: float = -30.0,
+        distance: float | None = None,
     ) -> NDArray[np.uint8]:
         """(H, W, 3) uint8 view of the whole scene from a free camera."""
         mujoco.mj_forward(self.model, self.data)

@@ -1,0 +1,85 @@
+"""Shared helpers of the perception benchmarks: rendered DORA scenes with ground truth, ADD-S,
+JSON-line output."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS = REPO / "bench" / "results"
+
+
+def machine() -> dict[str, Any]:
+    return {"cpus": os.cpu_count(), "python": platform.python_version(), "node": platform.node()}
+
+
+class Recorder:
+    """Prints one JSON line per measurement and writes them all to bench/results/<name>.json."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.rows: list[dict[str, Any]] = []
+
+    def __call__(self, **row: Any) -> None:
+        row = {"bench": self.name, **row}
+        print(json.dumps(row), flush=True)
+        self.rows.append(row)
+
+    def save(self) -> Path:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        path = RESULTS / f"{self.name}.json"
+        path.write_text(
+            json.dumps(
+                {"machine": machine(), "time": time.time(), "measurements": self.rows}, indent=1
+            )
+        )
+        return path
+
+
+def sim_scenes(seeds: list[int], mode: str = "1280x720") -> Iterator[tuple[Any, Any, dict]]:
+    """(SimFrame, perception RGBDFrame, {name: ObjectModel}) for each scene seed."""
+    import dataclasses
+
+    from mobigrasp.perception import frame_from_sim
+    from mobigrasp.sim import SceneConfig, SimWorld
+
+    for seed in seeds:
+        cfg = SceneConfig(seed=seed)
+        cfg = dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, mode=mode))
+        with SimWorld(cfg) as world:
+            sf = world.render()
+            models = dict(world.objects)
+        frame = frame_from_sim(sf.rgb, sf.depth, sf.intrinsics.K, frame="camera")
+        yield sf, frame, models
+
+
+def add_s(points: np.ndarray, T_est: np.ndarray, T_true: np.ndarray) -> float:
+    """Symmetry-aware ADD-S [m]: mean distance from each true model point to the closest
+    estimated one (points (N, 3) in the object frame)."""
+    from scipy.spatial import cKDTree
+
+    a = points @ T_true[:3, :3].T + T_true[:3, 3]
+    b = points @ T_est[:3, :3].T + T_est[:3, 3]
+    return float(cKDTree(b).query(a)[0].mean())
+
+
+def stats(values: list[float]) -> dict[str, float]:
+    v = np.asarray(values, dtype=float)
+    if len(v) == 0:
+        return {"n": 0}
+    return {
+        "n": len(v),
+        "median": float(np.median(v)),
+        "p95": float(np.percentile(v, 95)),
+        "mean": float(v.mean()),
+    }

@@ -1,0 +1,184 @@
+"""``mobigrasp experiment``: the thesis' grasp experiment (Table 7.1) in simulation.
+
+``thesis-table``: the bottle, the medicine box and two milk cartons (the second one half full),
+``--trials`` placements each, our pipeline and the thesis' recipe on the same seeds. ``ycb``:
+the same protocol with the four YCB objects of the default library. Both write ``<name>.md``
+(the table), ``<name>.json`` (summary and every trial) and ``<name>.png`` (a bar chart).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "experiment",
+        help="the thesis' grasp experiments in simulation",
+        description=__doc__.splitlines()[0],
+    )
+    sub = p.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
+    for name, help_text in (
+        ("thesis-table", "bottle, medicine box, two cartons (Table 7.1)"),
+        ("ycb", "the same protocol with the YCB objects"),
+    ):
+        q = sub.add_parser(name, help=help_text)
+        q.add_argument("--trials", type=int, default=20, help="trials per object (default 20)")
+        q.add_argument("--seed", type=int, default=0, help="base seed of the placements")
+        q.add_argument(
+            "--backend",
+            choices=("local", "ray", "serial"),
+            default="local",
+            help="run trials in a local process pool (default), on Ray, or serially",
+        )
+        q.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
+        q.add_argument("--out", default="experiment_out", help="output folder")
+        q.add_argument(
+            "--library",
+            default=None,
+            help="object library folder (default ./objects or $MOBIGRASP_LIBRARY)",
+        )
+        q.add_argument("--mode", default="1280x720", help="ZED2 camera mode of the frames")
+        q.add_argument(
+            "--presets",
+            default="default,thesis",
+            help="comma-separated pipeline presets to run (default: default,thesis)",
+        )
+        q.add_argument(
+            "--objects",
+            default=None,
+            help="comma-separated subset of the table's rows (default: all)",
+        )
+        q.add_argument("--json", action="store_true", help="print the summary as JSON")
+        q.set_defaults(func=run, experiment_name=name)
+
+
+def _say(args: argparse.Namespace, text: str) -> None:
+    print(text, file=sys.stderr if args.json else sys.stdout, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mobigrasp.errors import ConfigError
+    from mobigrasp.objects import ObjectLibrary
+    from mobigrasp.parallel import run_jobs
+    from mobigrasp.pipeline.experiment import (
+        THESIS_REAL_ROBOT,
+        THESIS_ROWS,
+        YCB_ROWS,
+        ExperimentConfig,
+        run_trial,
+        summarise,
+        trial_specs,
+    )
+    from mobigrasp.pipeline.library import ensure_objects, ensure_ycb
+    from mobigrasp.pipeline.report import write_report
+
+    presets = [p.strip() for p in args.presets.split(",") if p.strip()]
+    bad = [p for p in presets if p not in ("default", "thesis")]
+    if bad or not presets:
+        raise ConfigError(f"unknown preset(s) {bad}; choose from default, thesis")
+    lib = ObjectLibrary(args.library)
+    ycb = args.experiment_name == "ycb"
+    rows = YCB_ROWS if ycb else THESIS_ROWS
+    if args.objects:
+        wanted = [o.strip() for o in args.objects.split(",") if o.strip()]
+        unknown = [o for o in wanted if o not in [r[0] for r in rows]]
+        if unknown:
+            raise ConfigError(
+                f"unknown row(s) {', '.join(unknown)}; the "
+                f"{args.experiment_name} rows are {', '.join(r[0] for r in rows)}"
+            )
+        rows = tuple(r for r in rows if r[0] in wanted)
+    needed = sorted({r[2] for r in rows})
+    if ycb:
+        ensure_ycb(lib, needed, progress=lambda m: _say(args, m))
+    else:
+        ensure_objects(lib, needed, progress=lambda m: _say(args, m))
+    exp = ExperimentConfig(camera_mode=args.mode)
+    specs = trial_specs(rows, args.trials, args.seed, presets)
+    _say(
+        args,
+        f"{args.experiment_name}: {len(rows)} objects x {args.trials} trials x "
+        f"{len(presets)} presets = {len(specs)} trials on backend {args.backend}",
+    )
+    t0 = time.perf_counter()
+    jobs = [(s, str(lib.root), exp) for s in specs]
+    records = run_jobs(
+        run_trial, jobs, backend=args.backend, workers=args.workers, desc="trials", progress=True
+    )
+    wall = time.perf_counter() - t0
+    row_names = [r[0] for r in rows]
+    summary = summarise(records, row_names)
+    notes = [
+        "Protocol: one object upright on the table per trial, position uniform in "
+        f"x {exp.region[:2]} m, y {exp.region[2:]} m of the table frame, heading uniform; the "
+        f"folded gripper starts {exp.gripper_standoff:.2f} m in front of the table edge; "
+        "lift 10 cm, hold 2 s; classes as in the thesis' Table 7.1 (docs/pipeline.md).",
+        f"Seeds {args.seed} (base), {args.trials} trials per object, camera {args.mode}; "
+        f"{len(specs)} trials in {wall:.0f} s wall time on backend {args.backend}.",
+    ]
+    if not ycb:
+        notes.append(
+            "The thesis used two milk cartons; the library has one carton model, so "
+            "the second (carton_half) is the same carton half full (0.75 kg instead "
+            "of 1.5 kg), recognised as 'carton'."
+        )
+    meta = {
+        "experiment": args.experiment_name,
+        "trials_per_object": args.trials,
+        "seed": args.seed,
+        "backend": args.backend,
+        "camera_mode": args.mode,
+        "presets": presets,
+        "wall_s": wall,
+        "experiment_config": exp.__dict__,
+        "rows": [list(r) for r in rows],
+    }
+    name = "ycb" if ycb else "thesis_table"
+    files = write_report(
+        Path(args.out),
+        name,
+        summary,
+        records,
+        row_names,
+        meta,
+        title=f"Grasp experiment in simulation: {args.experiment_name}",
+        reference=None if ycb else THESIS_REAL_ROBOT,
+        notes=notes,
+    )
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "summary": summary,
+                    "files": {k: str(v) for k, v in files.items()},
+                    "wall_s": wall,
+                },
+                default=float,
+            )
+        )
+    else:
+        for key, s in summary.items():
+            _say(
+                args,
+                f"{key:7s}: success {100 * s['success_rate']:.1f} %, smooth "
+                f"{100 * s['smooth_rate']:.1f} %, stopped {s['stopped']}, safety violations "
+                f"{s['joint_limit_violations']}/{s['speed_limit_violations']}/"
+                f"{s['robot_table_collisions']}",
+            )
+        if not ycb:
+            _say(
+                args,
+                f"thesis, real robot: success {100 * THESIS_REAL_ROBOT['success_rate']:.2f}"
+                f" %, smooth {100 * THESIS_REAL_ROBOT['smooth_rate']:.2f} %",
+            )
+        _say(args, "wrote " + ", ".join(str(v) for v in files.values()))
+        _say(args, f"{len(specs)} trials in {wall:.1f} s")
+    return 0

@@ -1,0 +1,241 @@
+"""The thesis' grasp experiment in simulation (its Table 7.1), for our pipeline and its recipe.
+
+Protocol (thesis chapter 7, reproduced): one object at a time stands upright on the table; in
+every trial its position and heading change (drawn from the trial's seed: position uniform in
+``ExperimentConfig.region`` of the table, heading uniform); DORA starts with its arm folded
+and the gripper in front of the table, ``gripper_standoff`` (30 cm) from its edge. The pipeline
+sees, localises, perceives, chooses, moves and grasps; the grasp is classified as failure /
+non-smooth / smooth (:mod:`mobigrasp.pipeline.outcome`). Our pipeline and the thesis' recipe
+run on the same seeds, so both see the same placements and the same sensor noise.
+
+The thesis used a bottle, a medicine box and two milk cartons. The library has one carton
+model, so the second carton is the same carton half full (``carton_half``: 0.75 kg instead of
+1.5 kg); both are recognised as ``carton`` (identical shapes cannot be told apart).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mobigrasp.config import bounds, to_mapping
+from mobigrasp.errors import ConfigError
+
+__all__ = [
+    "THESIS_REAL_ROBOT",
+    "THESIS_ROWS",
+    "YCB_ROWS",
+    "ExperimentConfig",
+    "TrialSpec",
+    "run_trial",
+    "summarise",
+    "trial_specs",
+]
+
+#: The thesis' own real-robot result (Table 7.1, average over its four objects).
+THESIS_REAL_ROBOT = {"success_rate": 0.6875, "smooth_rate": 0.3375}
+
+#: (row name, object in the simulation, library object the pipeline is asked for, mass [kg]
+#: override of the simulated object or None).
+THESIS_ROWS: tuple[tuple[str, str, str, float | None], ...] = (
+    ("bottle", "bottle", "bottle", None),
+    ("medicine_box", "medicine_box", "medicine_box", None),
+    ("carton", "carton", "carton", None),
+    ("carton_half", "carton", "carton", 0.75),
+)
+YCB_ROWS: tuple[tuple[str, str, str, float | None], ...] = tuple(
+    (n, n, n, None)
+    for n in ("003_cracker_box", "004_sugar_box", "005_tomato_soup_can", "006_mustard_bottle")
+)
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Trial settings shared by every trial.
+
+    Attributes:
+        region: (x_min, x_max, y_min, y_max) [m] of the object's position in the table frame
+            (table centre, x along its length, y towards the far side from the robot).
+        gripper_standoff: [m] the folded gripper's distance in front of the table's edge.
+        camera_mode: ZED2 mode of the rendered frames.
+        settle_time: [s] physics before the first frame.
+    """
+
+    region: tuple[float, float, float, float] = (-0.35, 0.35, -0.30, 0.15)
+    gripper_standoff: float = field(default=0.30, metadata=bounds(0.0, 2.0))
+    camera_mode: str = "1280x720"
+    settle_time: float = field(default=1.0, metadata=bounds(0.0, 30.0))
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial: table row, trial number, seed and preset."""
+
+    row: str
+    sim_object: str
+    target: str
+    mass: float | None
+    trial: int
+    seed: int
+    preset: str
+
+
+def trial_specs(
+    rows: Sequence[tuple[str, str, str, float | None]],
+    trials: int,
+    seed: int,
+    presets: Sequence[str] = ("default", "thesis"),
+) -> list[TrialSpec]:
+    """Every (row, trial, preset), the seed shared by the presets of one (row, trial)."""
+    if trials < 1:
+        raise ConfigError(f"trials must be >= 1, got {trials}")
+    return [
+        TrialSpec(r[0], r[1], r[2], r[3], k, int(seed) * 100_000 + 1000 * i + k, p)
+        for i, r in enumerate(rows)
+        for k in range(trials)
+        for p in presets
+    ]
+
+
+def _placement(
+    model: Any, rng: np.random.Generator, table: Any, region: tuple[float, float, float, float]
+) -> np.ndarray:
+    """T_world_object (4, 4): upright, heading uniform, position uniform in ``region``."""
+    x = rng.uniform(region[0], region[1])
+    y = rng.uniform(region[2], region[3])
+    yaw = rng.uniform(-np.pi, np.pi)
+    c, s = np.cos(yaw), np.sin(yaw)
+    v = np.asarray(model.vertices)
+    centre = 0.5 * (v[:, :2].min(axis=0) + v[:, :2].max(axis=0))
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = np.array([table.center[0] + x, table.center[1] + y]) - T[:2, :2] @ centre
+    T[2, 3] = table.height - float(v[:, 2].min()) + 0.001
+    return T
+
+
+def run_trial(
+    spec: TrialSpec,
+    library_root: str,
+    experiment: ExperimentConfig,
+    overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Run one trial in a fresh simulation; a JSON-ready record of it (picklable job)."""
+    import warnings
+
+    from mobigrasp.objects import ObjectLibrary
+    from mobigrasp.pipeline.config import pipeline_preset
+    from mobigrasp.pipeline.library import load_objects
+    from mobigrasp.pipeline.run import run_grasp
+    from mobigrasp.pipeline.sim_env import SimEnvironment
+    from mobigrasp.robot.specs import DoraSpec
+    from mobigrasp.sim import SceneConfig, SimWorld
+    from mobigrasp.sim.camera import CameraConfig
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # workers (local pool, Ray) render headless
+    t0 = time.perf_counter()
+    lib = ObjectLibrary(library_root)
+    models, grasps = load_objects(lib)
+    sim_model = models[spec.sim_object]
+    if spec.mass is not None:
+        from mobigrasp.objects import physical_properties
+
+        phys, _ = physical_properties(
+            sim_model.to_trimesh(), mass=spec.mass, friction=sim_model.physical.friction
+        )
+        sim_model = dataclasses.replace(sim_model, physical=phys)
+    sim_model = dataclasses.replace(sim_model, name=spec.target)
+    dora = DoraSpec()
+    ready_reach = dora.arm_mount_xy[0] + 0.25  # the folded flange, ahead of the base centre
+    base_scene = SceneConfig()
+    table = base_scene.table
+    y_base = table.center[1] - table.size[1] / 2 - experiment.gripper_standoff - ready_reach
+    scene = SceneConfig(
+        seed=spec.seed,
+        objects=(spec.target,),
+        resting="upright",
+        robot_pose=(table.center[0], y_base, np.pi / 2),
+        settle_time=experiment.settle_time,
+        camera=CameraConfig(mode=experiment.camera_mode),
+    )
+    rng = np.random.default_rng(spec.seed)
+    T = _placement(sim_model, rng, table, experiment.region)
+    config = pipeline_preset(spec.preset, **(overrides or {}))
+    record: dict[str, Any] = {
+        "row": spec.row,
+        "object": spec.target,
+        "sim_object": spec.sim_object,
+        "mass_kg": float(sim_model.physical.mass),
+        "trial": spec.trial,
+        "seed": spec.seed,
+        "preset": spec.preset,
+        "placement_T_world_object": T.tolist(),
+        "robot_start": list(scene.robot_pose),
+        "config": to_mapping(config),
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        world = SimWorld(scene, [sim_model], placements={spec.target: T})
+        env = SimEnvironment(world)
+        try:
+            result = run_grasp(env, spec.target, models, grasps, config)
+        finally:
+            env.close()
+    record.update(result.to_dict())
+    record["label"] = result.outcome.label if result.outcome is not None else "failure"
+    record["seconds"] = time.perf_counter() - t0
+    return record
+
+
+def summarise(records: Sequence[dict[str, Any]], rows: Sequence[str]) -> dict[str, Any]:
+    """Per preset and row: counts of failure / non-smooth / smooth, and the rates."""
+    out: dict[str, Any] = {}
+    for preset, key in (("default", "ours"), ("thesis", "thesis")):
+        recs = [r for r in records if r["preset"] == preset]
+        if not recs:
+            continue
+        per_row = {}
+        for row in rows:
+            rr = [r for r in recs if r["row"] == row]
+            counts = {
+                lab: sum(r["label"] == lab for r in rr)
+                for lab in ("failure", "non-smooth", "smooth")
+            }
+            per_row[row] = {**counts, "trials": len(rr)}
+        n = len(recs)
+        ok = sum(r["label"] != "failure" for r in recs)
+        smooth = sum(r["label"] == "smooth" for r in recs)
+        out[key] = {
+            "preset": preset,
+            "trials": n,
+            "success_rate": ok / n,
+            "smooth_rate": smooth / n,
+            "non_smooth_rate": (ok - smooth) / n,
+            "failure_rate": (n - ok) / n,
+            "rows": per_row,
+            "stopped": sum(r["status"] == "stopped" for r in recs),
+            "joint_limit_violations": sum(
+                r["safety"].get("joint_limit_violations", 0) for r in recs
+            ),
+            "speed_limit_violations": sum(
+                r["safety"].get("speed_limit_violations", 0) for r in recs
+            ),
+            "robot_table_collisions": sum(
+                r["safety"].get("robot_table_collisions", 0) for r in recs
+            ),
+            "mean_base_distance_m": float(
+                np.mean([r["plan"].get("base_distance_m", 0.0) for r in recs if r["plan"]] or [0.0])
+            ),
+            "mean_arm_joint_travel_rad": float(
+                np.mean(
+                    [r["plan"].get("arm_joint_travel_rad", 0.0) for r in recs if r["plan"]] or [0.0]
+                )
+            ),
+        }
+    return out

@@ -1,0 +1,173 @@
+"""The experiment's outputs: a Markdown table in the thesis' layout, the JSON record, a chart."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["markdown_table", "write_chart", "write_report"]
+
+_LABELS = ("failure", "non-smooth", "smooth")
+_NAMES = {"ours": "our pipeline (preset default)", "thesis": "the thesis' recipe (preset thesis)"}
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+def markdown_table(
+    summary: dict[str, Any],
+    rows: Sequence[str],
+    *,
+    title: str,
+    reference: dict[str, float] | None = None,
+    notes: Sequence[str] = (),
+) -> str:
+    """One table per pipeline with the thesis' Table 7.1 columns (trials per class per object,
+    then the average percentage), and the thesis' own real-robot averages for reference."""
+    out = [f"# {title}", ""]
+    for key in ("ours", "thesis"):
+        s = summary.get(key)
+        if s is None:
+            continue
+        out += [
+            f"## {_NAMES[key]}",
+            "",
+            "| object | failure | non-smooth | smooth | trials |",
+            "| --- | ---: | ---: | ---: | ---: |",
+        ]
+        for row in rows:
+            r = s["rows"][row]
+            out.append(
+                f"| {row} | {r['failure']} | {r['non-smooth']} | {r['smooth']} | {r['trials']} |"
+            )
+        out.append(
+            f"| **average** | {_pct(s['failure_rate'])} | {_pct(s['non_smooth_rate'])} | "
+            f"{_pct(s['smooth_rate'])} | {s['trials']} |"
+        )
+        out += [
+            "",
+            f"Success (non-smooth + smooth): **{_pct(s['success_rate'])}**, smooth: "
+            f"**{_pct(s['smooth_rate'])}**; stopped before moving: {s['stopped']}; "
+            f"joint-limit violations {s['joint_limit_violations']}, speed-limit violations "
+            f"{s['speed_limit_violations']}, robot-table collisions "
+            f"{s['robot_table_collisions']}; mean base travel "
+            f"{s['mean_base_distance_m']:.2f} m, mean arm joint travel "
+            f"{s['mean_arm_joint_travel_rad']:.2f} rad.",
+            "",
+        ]
+    if reference is not None:
+        out += [
+            "## The thesis on the real robot (reference)",
+            "",
+            "| | success | smooth |",
+            "| --- | ---: | ---: |",
+            f"| thesis, real DORA (Table 7.1 average) | {_pct(reference['success_rate'])} | "
+            f"{_pct(reference['smooth_rate'])} |",
+        ]
+        for key in ("ours", "thesis"):
+            if key in summary:
+                out.append(
+                    f"| {_NAMES[key]}, simulation | {_pct(summary[key]['success_rate'])}"
+                    f" | {_pct(summary[key]['smooth_rate'])} |"
+                )
+        out.append("")
+    out += [f"- {n}" for n in notes]
+    return "\n".join(out) + "\n"
+
+
+def write_chart(
+    summary: dict[str, Any],
+    rows: Sequence[str],
+    path: Path,
+    reference: dict[str, float] | None = None,
+) -> Path:
+    """A grouped bar chart (matplotlib, Agg): smooth / non-smooth / failure share per object
+    for each pipeline, and the success and smooth rates against the thesis' real robot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    keys = [k for k in ("ours", "thesis") if k in summary]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5), gridspec_kw={"width_ratios": [3, 1]})
+    colours = {"smooth": "#4c9a2a", "non-smooth": "#e0a526", "failure": "#c0392b"}
+    width = 0.8 / max(len(keys), 1)
+    x = np.arange(len(rows))
+    for j, key in enumerate(keys):
+        bottom = np.zeros(len(rows))
+        for lab in ("smooth", "non-smooth", "failure"):
+            v = np.array(
+                [
+                    summary[key]["rows"][r][lab] / max(summary[key]["rows"][r]["trials"], 1)
+                    for r in rows
+                ]
+            )
+            ax.bar(
+                x + (j - (len(keys) - 1) / 2) * width,
+                100 * v,
+                width * 0.95,
+                bottom=bottom,
+                color=colours[lab],
+                edgecolor="black",
+                linewidth=0.5,
+                hatch="" if key == "ours" else "//",
+                label=f"{key}: {lab}",
+            )
+            bottom += 100 * v
+    ax.set_xticks(x, rows)
+    ax.set_ylabel("trials [%]")
+    ax.set_title("outcome per object (plain: ours, hatched: thesis recipe)")
+    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    names = [*keys, *(["thesis real robot"] if reference else [])]
+    succ = [summary[k]["success_rate"] for k in keys] + (
+        [reference["success_rate"]] if reference else []
+    )
+    smooth = [summary[k]["smooth_rate"] for k in keys] + (
+        [reference["smooth_rate"]] if reference else []
+    )
+    xb = np.arange(len(names))
+    bx.bar(xb - 0.2, 100 * np.array(succ), 0.4, label="success", color="#2e86c1")
+    bx.bar(xb + 0.2, 100 * np.array(smooth), 0.4, label="smooth", color="#4c9a2a")
+    bx.set_xticks(xb, names, rotation=20, fontsize=8)
+    bx.set_ylim(0, 100)
+    bx.set_title("average")
+    bx.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_report(
+    out: Path,
+    name: str,
+    summary: dict[str, Any],
+    records: Sequence[dict[str, Any]],
+    rows: Sequence[str],
+    meta: dict[str, Any],
+    *,
+    title: str,
+    reference: dict[str, float] | None = None,
+    notes: Sequence[str] = (),
+) -> dict[str, Path]:
+    """``<name>.md``, ``<name>.json`` (summary, meta, every trial) and ``<name>.png`` in ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / f"{name}.md"
+    md.write_text(markdown_table(summary, rows, title=title, reference=reference, notes=notes))
+    js = out / f"{name}.json"
+    data = {
+        "summary": summary,
+        "thesis_real_robot": reference,
+        "meta": meta,
+        "notes": list(notes),
+        "trials": list(records),
+    }
+    js.write_text(json.dumps(data, indent=1, default=float))
+    png = write_chart(summary, rows, out / f"{name}.png", reference)
+    return {"markdown": md, "json": js, "chart": png}

@@ -1,0 +1,90 @@
+"""The workspace crop and the experiment's statistics on synthetic inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mobigrasp.geometry import RigidTransform
+from mobigrasp.perception import CameraIntrinsics, RGBDFrame
+from mobigrasp.pipeline import crop_workspace
+from mobigrasp.pipeline.experiment import THESIS_ROWS, summarise, trial_specs
+from mobigrasp.pipeline.report import markdown_table, write_chart
+from mobigrasp.planning import Box
+
+
+def test_crop_keeps_only_the_table_top():
+    # a camera 2 m above the floor looking straight down (OpenCV: z down, x along world x)
+    T_wc = RigidTransform(np.diag([1.0, -1.0, -1.0, 1.0]), "world", "camera")
+    T_wc = RigidTransform.from_rt(T_wc.rotation, (0.0, 0.0, 2.0), "world", "camera")
+    K = CameraIntrinsics(fx=300.0, fy=300.0, cx=79.5, cy=59.5, width=160, height=120)
+    table = Box.table((0.05, 0.0), (0.4, 0.3), 0.75, frame="world")
+    u, v = np.meshgrid(np.arange(160), np.arange(120))
+    # floor everywhere (depth 2 m), the table top (depth 1.25 m) where it lies below
+    x_top = (u - K.cx) / K.fx * 1.25
+    y_top = -(v - K.cy) / K.fy * 1.25
+    on_table = (np.abs(x_top - 0.05) <= 0.2) & (np.abs(y_top) <= 0.15)
+    depth = np.where(on_table, 1.25, 2.0).astype(np.float32)
+    depth[5, 5] = np.nan
+    frame = RGBDFrame(np.zeros((120, 160, 3), np.uint8), depth, K)
+    out = crop_workspace(frame, T_wc.inverse(), table, margin=0.0, height=0.45)
+    kept = np.isfinite(out.depth)
+    assert np.array_equal(kept, on_table)
+    # an object 20 cm above the top is kept, one 60 cm above is not
+    depth2 = depth.copy()
+    depth2[60, 80] = 1.05
+    depth2[61, 80] = 0.65
+    kept2 = np.isfinite(
+        crop_workspace(
+            frame.__class__(frame.rgb, depth2, K), T_wc.inverse(), table, margin=0.0, height=0.45
+        ).depth
+    )
+    assert kept2[60, 80] and not kept2[61, 80]
+
+
+def _record(row: str, preset: str, label: str, status: str = "executed") -> dict:
+    return {
+        "row": row,
+        "preset": preset,
+        "label": label,
+        "status": status,
+        "safety": {
+            "joint_limit_violations": 0,
+            "speed_limit_violations": 0,
+            "robot_table_collisions": 0,
+        },
+        "plan": {"base_distance_m": 0.1, "arm_joint_travel_rad": 2.0},
+    }
+
+
+def test_summary_counts_and_rates(tmp_path):
+    rows = [r[0] for r in THESIS_ROWS]
+    recs = []
+    labels = ["smooth", "non-smooth", "failure", "smooth"]
+    for row, lab in zip(rows, labels):
+        recs.append(_record(row, "default", lab))
+        recs.append(_record(row, "thesis", "failure", status="stopped"))
+    s = summarise(recs, rows)
+    assert s["ours"]["success_rate"] == 0.75 and s["ours"]["smooth_rate"] == 0.5
+    assert s["ours"]["rows"]["medicine_box"] == {
+        "failure": 0,
+        "non-smooth": 1,
+        "smooth": 0,
+        "trials": 1,
+    }
+    assert s["thesis"]["success_rate"] == 0.0 and s["thesis"]["stopped"] == 4
+    md = markdown_table(
+        s, rows, title="t", reference={"success_rate": 0.6875, "smooth_rate": 0.3375}
+    )
+    assert "| **average** | 25.00 % | 25.00 % | 50.00 % | 4 |" in md and "68.75 %" in md
+    png = write_chart(s, rows, tmp_path / "c.png", {"success_rate": 0.6875, "smooth_rate": 0.3375})
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_trial_specs_share_seeds_between_presets():
+    specs = trial_specs(THESIS_ROWS, 3, 5)
+    assert len(specs) == 4 * 3 * 2
+    by_key: dict = {}
+    for s in specs:
+        by_key.setdefault((s.row, s.trial), set()).add(s.seed)
+    assert all(len(v) == 1 for v in by_key.values())
+    assert len({next(iter(v)) for v in by_key.values()}) == len(by_key)  # distinct per trial
