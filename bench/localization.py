@@ -1,11 +1,11 @@
 """Robot pose from DORA's AprilTags against the simulation's ground truth, with 3, 2 and 1 tags.
 
-On rendered DORA scenes (HD720, ZED2-like depth noise), the tags are detected once; the robot
-pose is then solved from every subset of the detected tags (3 / 2 / 1 visible: the others as if
-occluded) by the ``default`` bundle PnP, with and without the depth term, and by the thesis'
-per-tag depth recipe (the baseline). Reported per method and tag count: translation error [mm],
-rotation error [deg] (median, p95), reprojection error [px] and solve time [ms]; detection time
-separately.
+On rendered DORA scenes (HD720, ZED2-like depth noise; the robot base moved per scene), the tags
+are detected once; the robot pose is then solved from every subset of the detected tags
+(3 / 2 / 1 visible: the others as if occluded) by the ``default`` bundle PnP, with and without
+the depth term, and by the thesis' per-tag depth recipe (the baseline). Reported per method and
+tag count: translation error [mm], rotation error [deg] (median, p95), reprojection error [px]
+and solve time [ms]; detection time separately.
 
 Prints one JSON line per measurement and writes bench/results/localization.json.
 Usage: ``.venv/bin/python bench/localization.py [--quick]``.
@@ -26,8 +26,8 @@ from mobigrasp.robot.specs import DoraSpec
 from perception_common import Recorder, sim_scenes, stats
 
 METHODS = {
+    "default": LocalizationConfig(),  # bundle PnP on the corners
     "default_depth": LocalizationConfig(use_depth=True),
-    "default_pnp": LocalizationConfig(use_depth=False),
     "thesis": LocalizationConfig(method="thesis"),
 }
 
@@ -40,7 +40,7 @@ def main() -> None:
     layout = TagLayout.from_specs(DoraSpec().tags)
     res: dict[tuple[str, int], dict[str, list[float]]] = {}
     det_ms: list[float] = []
-    for sf, frame, _ in sim_scenes(list(range(2 if args.quick else 6))):
+    for sf, frame, _ in sim_scenes(list(range(2 if args.quick else 6)), move_robot=True):
         t = time.perf_counter()
         dets = detect_tags(frame.rgb)
         det_ms.append(1000 * (time.perf_counter() - t))

@@ -46,8 +46,12 @@ class Recorder:
         return path
 
 
-def sim_scenes(seeds: list[int], mode: str = "1280x720") -> Iterator[tuple[Any, Any, dict]]:
-    """(SimFrame, perception RGBDFrame, {name: ObjectModel}) for each scene seed."""
+def sim_scenes(
+    seeds: list[int], mode: str = "1280x720", move_robot: bool = False
+) -> Iterator[tuple[Any, Any, dict]]:
+    """(SimFrame, perception RGBDFrame, {name: ObjectModel}) for each scene seed; with
+    ``move_robot`` the base is also moved by a seeded offset (x +-0.3 m, y -0.3..0 m away from
+    the table, yaw +-0.6 rad) so that the tags are seen from different angles."""
     import dataclasses
 
     from mobigrasp.perception import frame_from_sim
@@ -56,6 +60,11 @@ def sim_scenes(seeds: list[int], mode: str = "1280x720") -> Iterator[tuple[Any, 
     for seed in seeds:
         cfg = SceneConfig(seed=seed)
         cfg = dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, mode=mode))
+        if move_robot:
+            rng = np.random.default_rng(1000 + seed)
+            x, y, yaw = cfg.robot_pose
+            off = rng.uniform([-0.3, -0.3, -0.6], [0.3, 0.0, 0.6])
+            cfg = dataclasses.replace(cfg, robot_pose=(x + off[0], y + off[1], yaw + off[2]))
         with SimWorld(cfg) as world:
             sf = world.render()
             models = dict(world.objects)

@@ -12,6 +12,7 @@ from grasp_models import box_model, model_from_mesh
 from mobigrasp.errors import GraspError
 from mobigrasp.grasping import (
     GraspConfig,
+    evaluate_hands,
     generate_grasps,
     gpd_hand,
     grasp_distances,
@@ -66,15 +67,22 @@ def assert_collision_free(model, grasps, gripper, cfg=CFG) -> None:
 
 
 def test_cylinder_grasps_close_radially_or_axially(cylinder) -> None:
+    """Radial across the diameter, axial across the height, or rim to rim across the diagonal
+    (the pads on the two circular edges: an edge contact takes the pad's normal)."""
     g = generate_grasps(cylinder, rg6(), seed=0)
     assert len(g) == CFG.num_selected
+    r, h = 0.03, 0.12
     closing_z = np.abs(g.closing[:, 2])
     tilt = np.arcsin(np.clip(closing_z, 0, 1))  # angle out of the horizontal plane
     radial = tilt <= CONE + 0.05
     axial = closing_z >= math.cos(CONE + 0.05)
-    assert np.all(radial | axial)
+    diagonal = math.atan2(h, 2 * r)
+    rim = (np.abs(tilt - diagonal) <= CONE) & (np.abs(g.widths - math.hypot(2 * r, h)) < 0.006)
+    assert np.all(radial | axial | rim)
     assert radial.sum() > 0.5 * len(g)
-    r, h = 0.03, 0.12
+    assert rim.sum() < 0.1 * len(g)
+    if rim.any():
+        assert np.all(np.linalg.norm(g.centers[rim] - [0, 0, h / 2], axis=1) < 0.01)
     # radial: a chord through the axis, tilted at most by the cone: 2r <= w <= 2r / cos(tilt)
     wr, tr = g.widths[radial], tilt[radial]
     assert np.all(wr >= 2 * r - 0.004) and np.all(wr <= 2 * r / np.cos(tr) + 0.004)
@@ -212,20 +220,49 @@ def test_sparse_cloud_is_densified_from_the_mesh_or_refused(box) -> None:
 
 
 def test_object_wider_behind_the_pads_is_not_held_by_the_pads() -> None:
-    """An inverted cone (wider towards the top): a top-down grasp with the pads low on it would
-    touch the wider top with the fingers first; only grasps whose pads reach the widest part
-    there are kept."""
+    """An inverted cone (wider towards the top) and a wide 40 mm clearance: with the pads low on
+    the cone, the fingers would touch the wider part behind the pads first, inside the opening;
+    such hands are refused and only hands with the pads on the widest part are kept."""
     import trimesh
 
     angles = np.linspace(0, 2 * np.pi, 64, endpoint=False)
     ring = np.column_stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)])
     pts = np.vstack([ring * [0.02, 0.02, 0], ring * [0.045, 0.045, 0] + [0, 0, 0.1]])
-    mesh = trimesh.convex.convex_hull(pts)
-    cone = model_from_mesh(mesh, "inverted_cone")
-    g = generate_grasps(cone, rg6(), GraspConfig(num_samples=120), seed=0)
+    cone = model_from_mesh(trimesh.convex.convex_hull(pts), "inverted_cone")
+    cfg = GraspConfig(num_samples=120, clearance=0.04)
+    g = generate_grasps(cone, rg6(), cfg, seed=0)
     assert len(g) > 20
-    assert_collision_free(cone, g, rg6())
+    assert_collision_free(cone, g, rg6(), cfg)
     top_down = g.approaches[:, 2] < -0.9
     assert top_down.any()
-    # pads (10 mm half length) on the top rim: the centre within 1.5 pad lengths of the top
     assert np.all(g.centers[top_down, 2] > 0.1 - 0.03)
+
+
+def test_quality_drops_as_the_closing_tilts_off_the_surface_normals(cylinder) -> None:
+    """Across a cylinder through its axis the closing meets the normals head-on: quality near 1.
+    Tilted out of the horizontal plane by 5 and 10 deg, the pads touch higher on one side and
+    lower on the other; that is still inside the 26.6 deg cone, so the hand passes, but fewer
+    perturbed closings (with less friction) hold. A centred top-down box grasp scores near 1."""
+
+    def score(model, origin, R, depth):
+        P, N = working_cloud(model, rg6(), CFG)
+        rng = np.random.default_rng(0)
+        ev = evaluate_hands(P, N, np.array([origin]), R[None], np.array([depth]), rg6(), CFG, rng)
+        assert ev.valid[0, 0]
+        return ev.quality[0, 0]
+
+    side = np.column_stack([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])  # approach, closing, axis
+    q = []
+    for deg in (0.0, 5.0, 10.0):
+        a = math.radians(deg)
+        about_x = np.array(
+            [[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]]
+        )
+        q.append(score(cylinder, [0.03, 0, 0.06], side @ about_x, 0.03))
+    assert q[0] > 0.95
+    assert q[0] > q[1] > q[2]
+    assert q[2] < q[0] - 0.3
+
+    block = box_model((0.05, 0.08, 0.10), name="block")
+    down = np.column_stack([[0, 0, -1.0], [1.0, 0, 0], [0, -1.0, 0]])
+    assert score(block, [0, 0, 0.10], down, 0.03) > 0.9

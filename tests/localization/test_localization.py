@@ -171,3 +171,16 @@ def test_layout_checks() -> None:
     c = lay.corners_base(0)
     assert c.shape == (4, 3) and np.allclose(np.linalg.norm(c[0] - c[1]), 0.16)
     assert np.allclose(c.mean(axis=0), lay.poses[0][:3, 3])
+
+
+def test_inconsistent_corners_are_refused() -> None:
+    """Corners that no rigid pose explains (one tag's corners rotated by one place)."""
+    from dataclasses import replace
+
+    layout = dora_layout()
+    T_true = _camera_over_dora(seed=11)
+    img, _ = render_tags(INTR, layout, T_true)
+    dets = detect_tags(img)
+    bad = [replace(dets[0], corners=np.roll(dets[0].corners, 1, axis=0)), *dets[1:]]
+    with pytest.raises(LocalizationError, match="px RMS error"):
+        estimate_base_pose(bad, layout, INTR, config=LocalizationConfig(max_reprojection_px=3.0))

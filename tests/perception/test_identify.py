@@ -39,3 +39,17 @@ def test_size_cue_ranks_the_right_model_first(
     assert size_score(candidates[2], pts, None) < 0.05
     assert 0.0 <= size_score(candidates[0], pts, None) <= 1.0
     assert size_score(candidates[0], np.zeros((3, 3)), None) == 0.0
+
+
+def test_detect_objects_on_the_real_frame(
+    cheezit: RGBDFrame, candidates: list[ObjectModel]
+) -> None:
+    from mobigrasp.perception import detect_objects
+
+    (det,) = detect_objects(cheezit, candidates)
+    assert det.label == "003_cracker_box" and det.segment.label == "003_cracker_box"
+    assert det.estimate is not None and det.estimate.accepted and len(det.points) > 1000
+    empty = detect_objects(cheezit, [])
+    assert (
+        empty[0].label == "unknown" and "library is empty" in empty[0].identification.reasons["*"]
+    )

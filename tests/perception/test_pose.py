@@ -72,12 +72,19 @@ def test_symmetric_object_skips_yaw_and_is_found() -> None:
     assert add_s(can, est.T_camera_object.matrix, T_true) < 0.004
 
 
-def test_real_cheezit_points_lie_on_the_model(cheezit: RGBDFrame, cracker: ObjectModel) -> None:
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_real_cheezit_points_lie_on_the_model(
+    cheezit: RGBDFrame, cracker: ObjectModel, seed: int
+) -> None:
+    """The acceptance criterion, for several sampling seeds: all observed points of the
+    segmented box (not only the filtered subsample) lie on the posed model, median <= 3 mm."""
     seg = TabletopSegmenter().segment(cheezit)[0]
     pts = object_cloud(cheezit, seg.mask)
-    est = estimate_pose(cracker, pts, plane=seg.plane, frame=cheezit)
+    est = estimate_pose(
+        cracker, pts, plane=seg.plane, frame=cheezit, config=pose_preset("default", seed=seed)
+    )
     assert est.accepted, est.reason
-    _, _, d = score_pose(cracker, pts, est.T_camera_object.matrix, 0.01)
+    _, _, d = score_pose(cracker, cheezit.points(seg.mask), est.T_camera_object.matrix, 0.01)
     assert np.median(d) <= 0.003
     # the box stands upright on the table: its longest model axis is along the table normal
     longest = int(np.argmax(cracker.extents))

@@ -35,6 +35,8 @@ class GraspConfig:
         min_points: surface points in the closing region (between the pads) at the least.
         contact_tolerance: [m] points within this of the outermost point on each side form the
             contact patch the pad touches.
+        antipodal_share: share of each contact patch whose own normals must lie in the friction
+            cone (GPD counts antipodal points; this keeps the pads off edges and corners).
         voxel_size: [m] the cloud is averaged on a voxel grid of this size first.
         frame_radius: [m] neighbourhood of the local reference frame (normal covariance).
         num_perturbations: perturbed closings per grasp for the quality score.
@@ -59,6 +61,7 @@ class GraspConfig:
     collision_margin: float = field(default=0.002, metadata=bounds(0.0, 0.02))
     min_points: int = field(default=10, metadata=bounds(1, 10_000))
     contact_tolerance: float = field(default=0.003, metadata=bounds(1e-4, 0.05))
+    antipodal_share: float = field(default=0.5, metadata=bounds(0.0, 1.0))
     voxel_size: float = field(default=0.005, metadata=bounds(5e-4, 0.05))
     frame_radius: float = field(default=0.012, metadata=bounds(1e-3, 0.2))
     num_perturbations: int = field(default=32, metadata=bounds(1, 1024))

@@ -78,8 +78,12 @@ class GraspSet:
         """The grasps at ``index`` (indices or a boolean mask)."""
         idx = np.asarray(index)
         return GraspSet(
-            self.poses[idx], self.widths[idx], self.quality[idx], self.sim_success[idx],
-            self.gripper, self.frame,
+            self.poses[idx],
+            self.widths[idx],
+            self.quality[idx],
+            self.sim_success[idx],
+            self.gripper,
+            self.frame,
         )
 
     def with_sim_success(self, sim_success: ArrayLike) -> GraspSet:
@@ -92,7 +96,8 @@ class GraspSet:
             from mobigrasp.errors import FrameMismatchError
 
             raise FrameMismatchError(
-                f"cannot move grasps in frame '{self.frame}' with {T.name}; need T_<new>_{self.frame}"
+                f"cannot move grasps in frame '{self.frame}' with {T.name}; "
+                f"need T_<new>_{self.frame}"
             )
         poses = np.einsum("ij,njk->nik", T.matrix, self.poses)
         return GraspSet(poses, self.widths, self.quality, self.sim_success, self.gripper, T.parent)
@@ -104,6 +109,8 @@ class GraspSet:
 
     def to_arrays(self) -> dict[str, NDArray[np.float64]]:
         return {
-            "poses": np.asarray(self.poses), "widths": np.asarray(self.widths),
-            "quality": np.asarray(self.quality), "sim_success": np.asarray(self.sim_success),
+            "poses": np.asarray(self.poses),
+            "widths": np.asarray(self.widths),
+            "quality": np.asarray(self.quality),
+            "sim_success": np.asarray(self.sim_success),
         }

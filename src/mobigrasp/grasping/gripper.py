@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from mobigrasp.config import bounds
 from mobigrasp.errors import ConfigError, GraspError
 
-__all__ = ["GRIPPERS", "HandGeometry", "ParallelJawGripper", "get_gripper", "rg6", "gpd_hand"]
+__all__ = ["GRIPPERS", "HandGeometry", "ParallelJawGripper", "get_gripper", "gpd_hand", "rg6"]
 
 
 @dataclass(frozen=True)
@@ -80,8 +80,10 @@ class ParallelJawGripper:
     def check_width(self, width: ArrayLike) -> NDArray[np.float64]:
         """Widths as an array [m], refused when outside the stroke."""
         w = np.asarray(width, dtype=float)
-        if np.any(~np.isfinite(w)) or np.any(w < self.min_width - 1e-9) or np.any(
-            w > self.max_width + 1e-9
+        if (
+            np.any(~np.isfinite(w))
+            or np.any(w < self.min_width - 1e-9)
+            or np.any(w > self.max_width + 1e-9)
         ):
             bad = w[~((w >= self.min_width - 1e-9) & (w <= self.max_width + 1e-9))]
             raise GraspError(

@@ -18,12 +18,15 @@ axis; the grasp frame of :mod:`mobigrasp.grasping.gripper`), tried at centre dep
 4. antipodality: the contact patch of each pad is the closing-region points within
    ``contact_tolerance`` of the outermost one; the mean outward normal of each patch must lie in
    the friction cone about the pad's pushing direction, and so must the line joining the patch
-   centroids (two-contact force closure, Nguyen 1988);
+   centroids (two-contact force closure, Nguyen 1988); at least ``antipodal_share`` of each
+   patch's own normals must lie in the cone too (as GPD counts antipodal points), which keeps
+   the pads off edges and corners, where a mean normal is meaningless;
 5. quality: the fraction of ``num_perturbations`` perturbed closings that stay antipodal with
-   both contacts on the pads. Each draws a contact point (its normal) anywhere on each patch,
-   tilts the closing direction by a Gaussian ``perturb_rotation``, shifts the hand along its
-   approach and hand axis by a Gaussian ``perturb_translation`` (a contact pushed off the pad
-   is lost), and lowers the friction to ``mu * U(1 - perturb_friction, 1)``.
+   both contacts on the pads. Each tilts the closing direction by a Gaussian
+   ``perturb_rotation`` and finds the contacts again along it (the patches of the outermost
+   points), lowers the friction to ``mu * U(1 - perturb_friction, 1)``, and shifts the hand
+   along its approach and hand axis by a Gaussian ``perturb_translation`` (a contact pushed off
+   a pad is lost).
 """
 
 from __future__ import annotations
@@ -69,43 +72,84 @@ def _unit(v: NDArray[np.floating]) -> NDArray[np.floating]:
     return v / np.maximum(n, 1e-12)
 
 
-def _pick(mask: NDArray[np.bool_], u: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Column index of a random True per row: ``u`` (V, P) uniforms in [0, 1) pick the element."""
+def _pack_rows(
+    mask: NDArray[np.bool_], *arrays: NDArray[np.float32]
+) -> tuple[NDArray[np.bool_], list[NDArray[np.float32]]]:
+    """The True entries of each row of ``mask`` (V, K) moved to the front: (V, Kt) validity and
+    each (V, K, 3) array packed to (V, Kt, 3) (zeros where not valid)."""
     rows, cols = np.nonzero(mask)
     counts = np.bincount(rows, minlength=len(mask))
-    offsets = np.cumsum(counts) - counts
-    r = np.minimum((u * counts[:, None]).astype(np.int64), counts[:, None] - 1)
-    return cols[offsets[:, None] + r]
+    kt = max(int(counts.max()) if len(mask) else 0, 1)
+    pos = np.arange(len(rows)) - (np.cumsum(counts) - counts)[rows]
+    ok = np.zeros((len(mask), kt), dtype=bool)
+    ok[rows, pos] = True
+    out = []
+    for a in arrays:
+        b = np.zeros((len(mask), kt, 3), dtype=np.float32)
+        b[rows, pos] = a[rows, cols]
+        out.append(b)
+    return ok, out
 
 
 def _quality(
-    left: NDArray[np.bool_],
-    right: NDArray[np.bool_],
+    tube: NDArray[np.bool_],
+    points: NDArray[np.float32],
     normals: NDArray[np.float32],
-    line: NDArray[np.float64],
-    contacts_xz: NDArray[np.float64],
+    depth: float,
     pad_xz: tuple[float, float],
     config: GraspConfig,
     rng: np.random.Generator,
 ) -> NDArray[np.float64]:
-    """Fraction of perturbed closings that stay antipodal and on the pads, (V,) in [0, 1].
+    """Fraction of perturbed closings that stay antipodal with both contacts on the pads.
 
-    Everything in the hand frame (closing = +y). ``normals`` (V, K, 3) of the packed points;
-    ``line`` (V, 3) unit left-to-right patch centroid direction; ``contacts_xz`` (V, 2, 2): (x, z)
-    of the left and right patch centroids; ``pad_xz``: half pad length and half finger height.
+    Everything in the hand frames (nominal closing = +y). For each perturbation the closing
+    direction is tilted, the contacts are found again as the closing-region points within
+    ``contact_tolerance`` of the outermost ones along it (patch centroid and mean normal), the
+    friction is lowered and the hand is shifted along x and z before the pad check. A draw holds
+    when it passes the antipodal tests of :func:`evaluate_hands` under those changes.
+
+    Args:
+        tube: (V, K) closing-region mask over the packed points.
+        points, normals: (V, K, 3) packed points (hand frame of the line origin) and normals.
+        depth: [m] the centre's x in those frames.
+        pad_xz: half pad length and half finger height [m].
+
+    Returns:
+        (V,) quality in [0, 1].
     """
-    v, p = len(left), config.num_perturbations
-    rows = np.arange(v)[:, None]
-    nL = normals[rows, _pick(left, rng.random((v, p)))].astype(float)  # (V, P, 3)
-    nR = normals[rows, _pick(right, rng.random((v, p)))].astype(float)
+    ok_pts, (q, n) = _pack_rows(tube, points, normals)
+    v, p = len(q), config.num_perturbations
     y = _unit(np.array([0.0, 1.0, 0.0]) + config.perturb_rotation * rng.standard_normal((v, p, 3)))
     mu = config.friction * (1.0 - config.perturb_friction * rng.random((v, p)))
+    shift = config.perturb_translation * rng.standard_normal((v, p, 2))  # hand (x, z) error
     cos_cone = 1.0 / np.sqrt(1.0 + mu**2)
-    u = line[:, None, :]
-    shift = config.perturb_translation * rng.standard_normal((v, p, 1, 2))  # hand (x, z) error
-    on_pad = np.all(np.abs(contacts_xz[:, None] - shift) <= np.asarray(pad_xz), axis=(2, 3))
+    proj = np.einsum("vkj,vpj->vpk", q, y.astype(np.float32))  # (V, P, Kt)
+    hi = np.where(ok_pts[:, None], proj, -np.inf)
+    lo = np.where(ok_pts[:, None], proj, np.inf)
+    tol = np.float32(config.contact_tolerance)
+    right = (hi >= hi.max(axis=2, keepdims=True) - tol).astype(np.float32)
+    left = (lo <= lo.min(axis=2, keepdims=True) + tol).astype(np.float32)
+    nL = _unit((left @ n).astype(float))  # (V, P, 3)
+    nR = _unit((right @ n).astype(float))
+    cL = (left @ q).astype(float) / left.sum(axis=2, keepdims=True)
+    cR = (right @ q).astype(float) / right.sum(axis=2, keepdims=True)
+    u = _unit(cR - cL)
+    half = np.asarray(pad_xz)
+    on_pad = np.ones((v, p), dtype=bool)
+    for c in (cL, cR):
+        xz = np.stack([c[..., 0] - depth, c[..., 2]], axis=-1) - shift
+        on_pad &= np.all(np.abs(xz) <= half, axis=-1)
+    # the share of each patch whose own normals lie in the cone (low on edges and corners)
+    ny = np.einsum("vkj,vpj->vpk", n, y.astype(np.float32))  # (V, P, Kt)
+    in_cone = ny.astype(float) >= cos_cone[..., None]  # normals along +y: right side
+    out_cone = -ny.astype(float) >= cos_cone[..., None]
+    share_l = np.sum(left * out_cone, axis=2) / left.sum(axis=2)
+    share_r = np.sum(right * in_cone, axis=2) / right.sum(axis=2)
+    agree = config.antipodal_share
     ok = (
         on_pad
+        & (share_l >= agree)
+        & (share_r >= agree)
         & (-np.sum(nL * y, axis=-1) >= cos_cone)
         & (np.sum(nR * y, axis=-1) >= cos_cone)
         & (-np.sum(nL * u, axis=-1) >= cos_cone)
@@ -220,8 +264,12 @@ def evaluate_hands(
             cL = (lf @ qb)[:, 0].astype(float) / left.sum(axis=1)[:, None]
             cR = (rf @ qb)[:, 0].astype(float) / right.sum(axis=1)[:, None]
             line = _unit(cR - cL)
+            share_l = (left & (nb[..., 1] <= -cos0)).sum(axis=1) / left.sum(axis=1)
+            share_r = (right & (nb[..., 1] >= cos0)).sum(axis=1) / right.sum(axis=1)
             anti = (
-                (-nL[:, 1] >= cos0)
+                (share_l >= config.antipodal_share)
+                & (share_r >= config.antipodal_share)
+                & (-nL[:, 1] >= cos0)
                 & (nR[:, 1] >= cos0)
                 & (-np.sum(nL * line, axis=1) >= cos0)
                 & (np.sum(nR * line, axis=1) >= cos0)
@@ -268,10 +316,7 @@ def evaluate_hands(
                 continue
             ok = sel[free]
             local = has[ok]
-            xz = np.stack([cL[ok], cR[ok]], axis=1)[:, :, [0, 2]] - [t, 0.0]
-            q = _quality(
-                left[ok], right[ok], NQ[local], line[ok], xz, (half_pad, half_h), config, rng
-            )
+            q = _quality(tb[ok], Q[local], NQ[local], float(t), (half_pad, half_h), config, rng)
             gi = start + local  # global candidate indices
             valid[gi, k] = True
             widths[gi, k] = w[ok]

@@ -29,7 +29,7 @@ class CloudFilterConfig:
     ``min_neighbors``: radius filter (0 turns it off). ``max_points``: random subsample above.
     """
 
-    nb_neighbors: int = field(default=16, metadata=bounds(1, 1000))
+    nb_neighbors: int = field(default=8, metadata=bounds(1, 1000))
     std_ratio: float = field(default=2.0, metadata=bounds(0.0, 100.0))
     radius: float = field(default=0.0, metadata=bounds(0.0, 1.0))
     min_neighbors: int = field(default=4, metadata=bounds(1, 1000))

@@ -131,12 +131,17 @@ class RGBDFrame:
         return cloud
 
     def points(self, mask: ArrayLike | None = None) -> NDArray[np.float64]:
-        """(N, 3) float64 [m] camera-frame points with depth, of ``mask`` (H, W) bool or all."""
-        cloud = self.organized_cloud()
-        sel = self.valid if mask is None else (np.asarray(mask, dtype=bool) & self.valid)
-        if sel.shape != self.shape:
-            raise PerceptionError(f"mask must have shape {self.shape}, got {sel.shape}")
-        return cloud[sel].astype(np.float64)
+        """(N, 3) float64 [m] camera-frame points with depth, of ``mask`` (H, W) bool or all
+        (row-major pixel order; only the selected pixels are back-projected)."""
+        if mask is None:
+            sel = self.valid
+        else:
+            m = np.asarray(mask, dtype=bool)
+            if m.shape != self.shape:
+                raise PerceptionError(f"mask must have shape {self.shape}, got {m.shape}")
+            sel = m & self.valid
+        v, u = np.nonzero(sel)
+        return self.intrinsics.backproject(u, v, self.depth[v, u])
 
     def colors(self, mask: ArrayLike | None = None) -> NDArray[np.float64]:
         """(N, 3) float64 in [0, 1] colours matching :meth:`points`."""

@@ -19,7 +19,8 @@ from mobigrasp.config import bounds
 from mobigrasp.errors import PerceptionError
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception.frame import RGBDFrame
-from mobigrasp.perception.pose import PoseConfig, PoseEstimate, _model_data, estimate_pose
+from mobigrasp.perception.pose import PoseConfig, PoseEstimate, estimate_pose
+from mobigrasp.perception.pose_scoring import _model_data
 from mobigrasp.perception.segmentation import Plane
 
 __all__ = ["Identification", "IdentifyConfig", "identify", "size_score"]
@@ -64,26 +65,29 @@ def size_score(
     plane: Plane | None,
     tolerance: float = 0.2,
     rest_poses: NDArray[np.float64] | None = None,
+    noise_coeff: float = 0.0,
 ) -> float:
     """How well the view's size fits the model, in [0, 1] (1: a perfect fit).
 
     With a plane: the view's height above it must match the model's height in one of its
     resting poses and its footprint must not exceed the model's. Without: the view's principal
-    extents must not exceed the model's.
+    extents must not exceed the model's. ``noise_coeff`` (sigma_z = c z^2) widens the gates by
+    the depth noise and removes its bias from the observed height (the top percentile of noisy
+    heights overshoots the top by about 2 sigma).
     """
     p = np.asarray(points_camera, dtype=float)
     if len(p) < 10:
         return 0.0
     tol = float(tolerance)
+    sigma = float(noise_coeff * np.median(p[:, 2]) ** 2)
     if plane is None:
-        obs = np.sort(np.ptp(p - p.mean(axis=0), axis=0))
         c = p - p.mean(axis=0)
         _, _, vt = np.linalg.svd(c, full_matrices=False)
         obs = np.sort(np.percentile(c @ vt.T, 98, axis=0) - np.percentile(c @ vt.T, 2, axis=0))
         ext = np.sort(model.extents)
         over = np.maximum(obs / (ext * (1 + tol)) - 1.0, 0.0)
         return float(np.exp(-np.sum((over / tol) ** 2)) * min(1.0, obs[-1] / (0.5 * ext[-1])))
-    h_obs = float(np.percentile(plane.height(p), 99))
+    h_obs = max(float(np.percentile(plane.height(p), 98)) - 2.0 * sigma, 0.0)
     flat = plane.project(p)
     # 2-D footprint in the plane: drop the normal component through an orthonormal basis
     n = plane.n
@@ -98,8 +102,8 @@ def size_score(
         q = mp @ T[:3, :3].T + T[:3, 3]
         h = float(q[:, 2].max() - q[:, 2].min())
         foot = _extent2(q[:, :2])
-        s_h = np.exp(-(((h_obs - h) / (tol * h)) ** 2))
-        over = np.maximum(foot_obs / (foot * (1 + tol)) - 1.0, 0.0)
+        s_h = np.exp(-(((h_obs - h) / (tol * h + 2.0 * sigma)) ** 2))
+        over = np.maximum(foot_obs / (foot * (1 + tol) + 2.0 * sigma) - 1.0, 0.0)
         s_f = np.exp(-np.sum((over / tol) ** 2))
         best = max(best, float(s_h * s_f))
     return best
@@ -129,6 +133,7 @@ def identify(
             plane,
             cfg.size_tolerance,
             _model_data(m).stable_poses(pcfg) if plane is not None else None,
+            pcfg.depth_noise_coeff,
         )
         for m in models
     }

@@ -114,7 +114,6 @@ class TabletopConfig:
     min_support_rise: float = field(default=0.1, metadata=bounds(0.0, 10.0))
     min_support_extent: float = field(default=0.4, metadata=bounds(0.0, 100.0))
     max_parallel_deg: float = field(default=10.0, metadata=bounds(0.0, 90.0))
-    max_planes: int = field(default=3, metadata=bounds(1, 10))
     min_height: float = field(default=0.015, metadata=bounds(0.0, 1.0))
     max_height: float = field(default=0.45, metadata=bounds(0.0, 5.0))
     max_depth: float = field(default=4.0, metadata=bounds(0.1, 50.0))
@@ -151,8 +150,6 @@ def _ransac_plane(
     t0 = tri[ok, 0]
     ray = t0 / np.linalg.norm(t0, axis=1, keepdims=True)
     keep = np.abs(np.einsum("ij,ij->i", n, ray)) >= np.cos(np.radians(cfg.max_tilt_deg))
-    if parallel_to is not None:
-        keep &= np.abs(n @ parallel_to) >= np.cos(np.radians(cfg.max_parallel_deg))
     n, t0 = n[keep], t0[keep]
     if len(n) == 0:
         return None
@@ -178,6 +175,47 @@ def _ransac_plane(
     if db < 0:  # the camera (origin) must be above the plane: height(0) = d > 0
         nb, db = -nb, -db
     return nb, db
+
+
+def _highest_parallel(
+    p: NDArray[np.float64],
+    n0: NDArray[np.float64],
+    d0: float,
+    best: tuple[NDArray[np.float64], float, float],
+    cfg: TabletopConfig,
+) -> tuple[NDArray[np.float64], float, float]:
+    """The highest plane parallel to (n0, d0) and above it by ``min_support_rise``, holding
+    ``min_support_fraction`` of the points and ``min_support_extent`` across; ``best`` when none.
+
+    Parallel planes differ only in offset, so they are peaks of the histogram of heights over
+    the dominant plane (one pass, no RANSAC); each peak is refined by least squares."""
+    h = p @ n0 + d0
+    up = h > cfg.min_support_rise
+    if not up.any():
+        return best
+    w = cfg.plane_threshold
+    bins = np.floor(h[up] / w).astype(np.int64)
+    counts = np.bincount(bins)
+    # a plane's inliers span +-threshold: sum each bin with its neighbours
+    smooth = counts + np.r_[counts[1:], 0] + np.r_[0, counts[:-1]]
+    need = cfg.min_support_fraction * len(p)
+    for b in np.flatnonzero(smooth >= need)[::-1]:  # highest first
+        if b + 1 < len(smooth) and smooth[b + 1] > smooth[b]:
+            continue  # not a local peak
+        sel = p[up][np.abs(h[up] - (b + 0.5) * w) < 1.5 * w]
+        c = sel.mean(axis=0)
+        n = np.linalg.svd(sel - c, full_matrices=False)[2][2]
+        if n @ n0 < 0:
+            n = -n
+        d = -float(n @ c)
+        if abs(float(n @ n0)) < np.cos(np.radians(cfg.max_parallel_deg)):
+            continue
+        inl = np.abs(p @ n + d) < w
+        ext = np.percentile(p[inl], 98, axis=0) - np.percentile(p[inl], 2, axis=0)
+        f = float(inl.mean())
+        if f >= cfg.min_support_fraction and np.linalg.norm(ext) >= cfg.min_support_extent:
+            return n, d, f  # a support is wide: a box's top is not a table
+    return best
 
 
 def fit_support_plane(points: NDArray[np.floating], cfg: TabletopConfig | None = None) -> Plane:
@@ -210,28 +248,7 @@ def fit_support_plane(points: NDArray[np.floating], cfg: TabletopConfig | None =
         )
     best = (nb, db, frac)
     if cfg.support == "highest":
-        n0, d0 = nb, db
-        rest = p[(p @ n0 + d0) > cfg.min_support_rise]  # above the dominant plane
-        for _ in range(cfg.max_planes - 1):
-            cand = _ransac_plane(rest, cfg, rng, parallel_to=n0)
-            if cand is None:
-                break
-            n, d = cand
-            inl = np.abs(rest @ n + d) < cfg.plane_threshold
-            f = float(inl.sum()) / len(p)
-            if f < cfg.min_support_fraction:
-                break
-            parallel = abs(float(n @ n0)) >= np.cos(np.radians(cfg.max_parallel_deg))
-            ext = np.percentile(rest[inl], 98, axis=0) - np.percentile(rest[inl], 2, axis=0)
-            # higher = closer to the camera along the normal: smaller offset d; a support is
-            # wide (a box's top is not a table)
-            if (
-                parallel
-                and np.linalg.norm(ext) >= cfg.min_support_extent
-                and d < best[1] - cfg.min_support_rise
-            ):
-                best = (n, d, f)
-            rest = rest[~inl & ((rest @ n + d) > cfg.min_support_rise)]
+        best = _highest_parallel(p, nb, db, best, cfg)
     n, d, f = best
     return Plane((float(n[0]), float(n[1]), float(n[2])), float(d), f)
 

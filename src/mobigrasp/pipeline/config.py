@@ -62,7 +62,7 @@ class PipelineConfig:
         default="cost", metadata=choices("cost", "closest")
     )
     tcp_offset: float | None = None
-    width_clearance: float = field(default=0.01, metadata=bounds(0.0, 0.1))
+    width_clearance: float = field(default=0.02, metadata=bounds(0.0, 0.1))
     grip_force: float = field(default=60.0, metadata=bounds(1.0, 500.0))
     pregrasp_distance: float = field(default=0.10, metadata=bounds(0.0, 0.5))
     lift_height: float = field(default=0.10, metadata=bounds(0.0, 0.5))

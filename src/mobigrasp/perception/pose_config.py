@@ -1,0 +1,76 @@
+"""Configuration and result types of pose estimation (presets ``thesis`` and ``default``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from mobigrasp.config import bounds, choices, from_mapping
+from mobigrasp.errors import ConfigError
+from mobigrasp.geometry import RigidTransform
+
+__all__ = ["PoseConfig", "PoseEstimate", "pose_preset"]
+
+
+@dataclass(frozen=True)
+class PoseConfig:
+    """Pose-estimation parameters; build the named ones with :func:`pose_preset`."""
+
+    method: Literal["thesis", "default"] = field(
+        default="default", metadata=choices("thesis", "default")
+    )
+    # thesis recipe
+    voxel_sizes: tuple[float, ...] = (0.1, 0.05, 0.025, 0.01)
+    max_correspondence: tuple[float, ...] = (0.3, 0.2, 0.07, 0.05)
+    ransac_iterations: int = field(default=10000, metadata=bounds(1, 10**7))
+    icp_thresholds: tuple[float, ...] = tuple(0.5 / 2**k for k in range(6))
+    # default recipe
+    yaw_steps: int = field(default=24, metadata=bounds(1, 720))
+    max_stable_poses: int = field(default=8, metadata=bounds(1, 64))
+    min_stable_probability: float = field(default=0.01, metadata=bounds(0.0, 1.0))
+    search_points: int = field(default=300, metadata=bounds(10, 100000))
+    search_truncation: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
+    search_resolution: float = field(default=0.003, metadata=bounds(1e-4, 0.1))
+    refine_candidates: int = field(default=4, metadata=bounds(1, 100))
+    icp_points: int = field(default=500, metadata=bounds(10, 10**6))
+    icp_distance: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
+    icp_iterations: int = field(default=15, metadata=bounds(1, 1000))
+    tukey_k: float = field(default=0.01, metadata=bounds(1e-5, 1.0))
+    # acceptance (both presets)
+    inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))
+    min_fitness: float = field(default=0.8, metadata=bounds(0.0, 1.0))
+    max_rmse: float = field(default=0.006, metadata=bounds(0.0, 1.0))
+    depth_noise_coeff: float = field(default=0.0037, metadata=bounds(0.0, 1.0))  # ZED2 HD720
+    free_space_margin: float = field(default=0.015, metadata=bounds(0.0, 1.0))
+    max_free_space_violation: float = field(default=0.1, metadata=bounds(0.0, 1.0))
+    min_points: int = field(default=30, metadata=bounds(3, 10**6))
+    score_points: int = field(default=1500, metadata=bounds(10, 10**7))
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if len(self.voxel_sizes) != len(self.max_correspondence):
+            raise ConfigError(
+                "PoseConfig.voxel_sizes and max_correspondence must have equal length"
+            )
+
+
+def pose_preset(name: str, **overrides: Any) -> PoseConfig:
+    """The named preset (``thesis`` or ``default``), with optional checked overrides."""
+    if name not in ("thesis", "default"):
+        raise ConfigError(f"unknown pose preset {name!r}; choose thesis or default")
+    return from_mapping(PoseConfig, {"method": name}, **overrides)
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """Result of a pose estimate. ``T_camera_object`` is None when nothing was found; when
+    ``accepted`` is False it must not be used (``reason`` says why)."""
+
+    T_camera_object: RigidTransform | None
+    fitness: float
+    rmse: float
+    accepted: bool
+    reason: str
+    method: str = "default"
+    seconds: float = 0.0
+    object_name: str = ""

@@ -1,0 +1,194 @@
+"""The two pose-estimation recipes (see :mod:`mobigrasp.perception.pose`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mobigrasp.perception.frame import RGBDFrame
+from mobigrasp.perception.pose_config import PoseConfig
+from mobigrasp.perception.pose_scoring import (
+    _inverse,
+    _ModelData,
+    _subsample,
+    _violations,
+)
+from mobigrasp.perception.segmentation import Plane
+
+__all__: list[str] = []
+
+
+# --- default recipe ----------------------------------------------------------------------------
+def _plane_frame(plane: Plane, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """T_camera_plane: origin below the view's centroid on the plane, z = plane normal."""
+    z = plane.n
+    x = np.cross([0.0, 1.0, 0.0], z)
+    if np.linalg.norm(x) < 1e-6:
+        x = np.cross([1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = plane.project(points.mean(axis=0))
+    return T
+
+
+def _plane_hypotheses(
+    data: _ModelData, pts: NDArray[np.float64], plane: Plane, cfg: PoseConfig
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """(K, 4, 4) T_camera_object hypotheses on the support plane and (K,) the index of the
+    resting pose each comes from."""
+    T_cp = _plane_frame(plane, pts)
+    q = (pts - T_cp[:3, 3]) @ T_cp[:3, :3]  # view in the plane frame
+    cam = -T_cp[:3, 3] @ T_cp[:3, :3]  # camera centre in the plane frame
+    sym = data.model.symmetry
+    hyps = []
+    for T_ro in data.stable_poses(cfg):
+        steps = cfg.yaw_steps
+        if sym.kind == "continuous" and abs((T_ro[:3, :3] @ np.asarray(sym.axis))[2]) > 0.98:
+            steps = 1
+        yaw = np.linspace(0.0, 2 * np.pi, steps, endpoint=False)
+        c, s = np.cos(yaw), np.sin(yaw)
+        Rz = np.zeros((steps, 3, 3))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+        R = Rz @ T_ro[:3, :3]  # (S, 3, 3) rotation object -> plane
+        t = Rz @ T_ro[:3, 3]  # (S, 3)
+        # camera-facing model points: n . (R^T (cam - t)) > n . p, one matmul for all yaws
+        cam_obj = np.einsum("sji,sj->si", R, cam - t)  # (S, 3) camera in the object frame
+        vis = (data.normals @ cam_obj.T).T > data.normal_dot
+        w = vis / np.maximum(vis.sum(axis=1, keepdims=True), 1)
+        vis_c = np.einsum("sij,sj->si", R, w @ data.points) + t
+        T = np.tile(np.eye(4), (steps, 1, 1))
+        T[:, :3, :3] = R
+        T[:, :3, 3] = Rz @ T_ro[:3, 3]
+        T[:, :2, 3] += q.mean(axis=0)[:2] - vis_c[:, :2]
+        hyps.append(T_cp @ T)
+    groups = np.concatenate([np.full(len(h), i) for i, h in enumerate(hyps)])
+    return np.concatenate(hyps), groups
+
+
+def _free_hypotheses(data: _ModelData, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    from scipy.spatial.transform import Rotation
+
+    def axes(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        _, _, vt = np.linalg.svd(p - p.mean(axis=0), full_matrices=False)
+        R = vt.T
+        return R * np.sign(np.linalg.det(R))
+
+    G = Rotation.create_group("O").as_matrix()
+    R = axes(pts) @ G @ axes(data.points).T
+    T = np.tile(np.eye(4), (len(G), 1, 1))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = pts.mean(axis=0) - R @ data.points.mean(axis=0)
+    return T
+
+
+def _estimate_default(
+    data: _ModelData,
+    pts: NDArray[np.float64],
+    plane: Plane | None,
+    cfg: PoseConfig,
+    rng: np.random.Generator,
+    frame: RGBDFrame | None,
+) -> tuple[NDArray[np.float64] | None, str]:
+    import open3d as o3d
+
+    if plane is not None:
+        hyps, groups = _plane_hypotheses(data, pts, plane, cfg)
+    else:
+        hyps = _free_hypotheses(data, pts)
+        groups = np.arange(len(hyps))
+    q = _subsample(pts, cfg.search_points, rng)
+    Ti = _inverse(hyps)
+    qo = q @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3]
+    cost = data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
+    idx = rng.choice(len(data.points), min(300, len(data.points)), replace=False)
+    sub_p, sub_n = data.points[idx], data.normals[idx]
+    if frame is not None:  # visible-surface agreement: the model must not hide seen surfaces
+        cost = cost + cfg.search_truncation * _violations(
+            sub_p, sub_n, hyps, frame, cfg.free_space_margin, cfg.depth_noise_coeff
+        )
+    # refine the best hypothesis of each resting pose (diverse starts), best resting poses first
+    order = np.argsort(cost)
+    _, first = np.unique(groups[order], return_index=True)
+    best = order[np.sort(first)][: cfg.refine_candidates]
+    src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
+    est = o3d.pipelines.registration.TransformationEstimationPointToPlane(
+        o3d.pipelines.registration.TukeyLoss(k=cfg.tukey_k)
+    )
+    crit = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations)
+    check = _subsample(pts, 2 * cfg.icp_points, rng)
+    results: list[tuple[float, NDArray[np.float64]]] = []
+    for k in best:
+        res = o3d.pipelines.registration.registration_icp(
+            src, data.o3d_cloud(), cfg.icp_distance, Ti[k], est, crit
+        )
+        if res.fitness > 0:
+            T = _inverse(np.asarray(res.transformation))
+            viol = (
+                0.0
+                if frame is None
+                else float(
+                    _violations(
+                        sub_p, sub_n, T[None], frame, cfg.free_space_margin, cfg.depth_noise_coeff
+                    )[0]
+                )
+            )
+            # same criterion as the coarse search, with exact distances on more points
+            Tinv = np.asarray(res.transformation)
+            d, _ = data.tree.query(check @ Tinv[:3, :3].T + Tinv[:3, 3])
+            cost_k = float(np.minimum(d, cfg.search_truncation).mean())
+            results.append((cost_k + cfg.search_truncation * viol, T))
+    if not results:
+        return None, (
+            f"ICP found no model point within {cfg.icp_distance} m of the view from any "
+            f"of {len(best)} starts: the view does not look like this object"
+        )
+    results.sort(key=lambda r: r[0])
+    return results[0][1], "ok"
+
+
+# --- thesis recipe -----------------------------------------------------------------------------
+def _estimate_thesis(
+    data: _ModelData, pts: NDArray[np.float64], cfg: PoseConfig, rng: np.random.Generator
+) -> tuple[NDArray[np.float64] | None, str]:
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
+    o3d.utility.random.seed(int(cfg.seed))
+    src_full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(data.points))
+    tgt_full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    best: tuple[float, NDArray[np.float64]] | None = None
+    for voxel, dist in zip(cfg.voxel_sizes, cfg.max_correspondence):
+        feats = []
+        for pc in (src_full, tgt_full):
+            down = pc.voxel_down_sample(voxel)
+            down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * voxel, max_nn=30))
+            param = o3d.geometry.KDTreeSearchParamHybrid(5 * voxel, 100)
+            f = reg.compute_fpfh_feature(down, param)  # type: ignore[call-arg]
+            feats.append((down, f))
+        (sd, sf), (td, tf) = feats
+        if len(sd.points) < 3 or len(td.points) < 3:
+            continue
+        res = reg.registration_ransac_based_on_feature_matching(
+            sd,
+            td,
+            sf,
+            tf,
+            False,
+            dist,
+            reg.TransformationEstimationPointToPoint(False),
+            3,
+            [],
+            reg.RANSACConvergenceCriteria(cfg.ransac_iterations, 0.999),
+        )
+        if res.fitness > 0 and (best is None or res.inlier_rmse < best[0]):
+            best = (res.inlier_rmse, np.asarray(res.transformation))
+    if best is None:
+        return None, "RANSAC on FPFH features found no correspondence at any voxel size"
+    T = best[1]
+    for thr in cfg.icp_thresholds:
+        res = reg.registration_icp(
+            src_full, tgt_full, thr, T, reg.TransformationEstimationPointToPoint()
+        )
+        T = np.asarray(res.transformation)
+    return T, "ok"

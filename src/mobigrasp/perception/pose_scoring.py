@@ -1,0 +1,203 @@
+"""Per-model caches (k-d tree, distance field, resting poses) and the checks every pose goes
+through: distance of the view to the posed model, and free-space violation."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mobigrasp.objects.model import ObjectModel
+from mobigrasp.perception.frame import RGBDFrame
+from mobigrasp.perception.pose_config import PoseConfig
+
+__all__ = ["free_space_violation", "noise_sigma", "score_pose"]
+
+
+# --- model caches ------------------------------------------------------------------------------
+class _ModelData:
+    def __init__(self, model: ObjectModel) -> None:
+        from scipy.spatial import cKDTree
+
+        self.model = model
+        self.points = np.array(model.points, dtype=float)
+        self.normals = np.array(model.normals, dtype=float)
+        self.tree = cKDTree(self.points)
+        self.normal_dot = np.einsum("ij,ij->i", self.normals, self.points)  # (N,) n . p
+        self._stable: NDArray[np.float64] | None = None
+        self._o3d: Any = None
+        self._field: Any = None
+
+    def stable_poses(self, cfg: PoseConfig) -> NDArray[np.float64]:
+        """(K, 4, 4) T_rest_object: the model resting on z = 0 of a plane frame, z up."""
+        if self._stable is None:
+            import trimesh
+
+            mesh = self.model.to_trimesh()
+            try:
+                T, prob = trimesh.poses.compute_stable_poses(mesh)
+                order = np.argsort(-np.asarray(prob))
+                keep = [i for i in order if prob[i] >= cfg.min_stable_probability]
+                T = np.asarray(T)[keep[: cfg.max_stable_poses]]
+            except Exception:  # degenerate hull: fall back to the six box faces
+                T = np.zeros((0, 4, 4))
+            if len(T) == 0:
+                from scipy.spatial.transform import Rotation
+
+                R = Rotation.from_rotvec(
+                    [
+                        [0, 0, 0],
+                        [np.pi, 0, 0],
+                        [np.pi / 2, 0, 0],
+                        [-np.pi / 2, 0, 0],
+                        [0, np.pi / 2, 0],
+                        [0, -np.pi / 2, 0],
+                    ]
+                ).as_matrix()
+                T = np.tile(np.eye(4), (6, 1, 1))
+                T[:, :3, :3] = R
+                low = np.einsum("kij,nj->kni", R, self.points)[:, :, 2].min(axis=1)
+                T[:, 2, 3] = -low
+            self._stable = T
+        return self._stable
+
+    def distance(self, p: NDArray[np.float64], trunc: float, res: float) -> NDArray[np.float64]:
+        """Distances (...,) [m] of object-frame points (..., 3) to the model surface, truncated
+        at ``trunc``, looked up in a cached distance field of voxel ``res``."""
+        if self._field is None or self._field[0] != (trunc, res):
+            from scipy import ndimage
+
+            lo = self.points.min(axis=0) - trunc - res
+            shape = np.ceil((self.points.max(axis=0) + trunc + res - lo) / res).astype(int) + 1
+            occ = np.ones(shape, bool)
+            idx = np.floor((self.points - lo) / res + 0.5).astype(int)
+            occ[idx[:, 0], idx[:, 1], idx[:, 2]] = False
+            dist = np.minimum(ndimage.distance_transform_edt(occ) * res, trunc)
+            self._field = ((trunc, res), lo, dist)
+        _, lo, dist = self._field
+        idx = np.floor((p - lo) / res + 0.5).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < np.array(dist.shape)), axis=-1)
+        out = np.full(p.shape[:-1], trunc)
+        ii = idx[inside]
+        out[inside] = dist[ii[:, 0], ii[:, 1], ii[:, 2]]
+        return out
+
+    def o3d_cloud(self) -> Any:
+        if self._o3d is None:
+            import open3d as o3d
+
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
+            pc.normals = o3d.utility.Vector3dVector(self.normals)
+            self._o3d = pc
+        return self._o3d
+
+
+_CACHE: dict[int, _ModelData] = {}
+
+
+def _model_data(model: ObjectModel) -> _ModelData:
+    data = _CACHE.get(id(model))
+    if data is None or data.model is not model:
+        if len(_CACHE) > 64:
+            _CACHE.clear()
+        data = _CACHE[id(model)] = _ModelData(model)
+    return data
+
+
+def _inverse(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    R = T[..., :3, :3]
+    out = np.zeros_like(T)
+    out[..., :3, :3] = np.swapaxes(R, -1, -2)
+    out[..., :3, 3] = -np.einsum("...ji,...j->...i", R, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+# --- scoring -----------------------------------------------------------------------------------
+def score_pose(
+    model: ObjectModel,
+    points_camera: ArrayLike,
+    T_camera_object: NDArray[np.float64],
+    inlier_distance: float | NDArray[np.float64],
+) -> tuple[float, float, NDArray[np.float64]]:
+    """Fitness, inlier RMSE [m] and per-point distances (N,) [m] of view points (N, 3) to the
+    posed model; ``inlier_distance`` [m] is one threshold or one per point (N,)."""
+    data = _model_data(model)
+    p = np.asarray(points_camera, dtype=float)
+    Ti = _inverse(np.asarray(T_camera_object, dtype=float))
+    d, _ = data.tree.query(p @ Ti[:3, :3].T + Ti[:3, 3])
+    inl = d < inlier_distance
+    fitness = float(inl.mean()) if len(d) else 0.0
+    rmse = float(np.sqrt(np.mean(d[inl] ** 2))) if inl.any() else float("inf")
+    return fitness, rmse, d
+
+
+def noise_sigma(z: ArrayLike, coeff: float) -> NDArray[np.float64]:
+    """Stereo depth noise [m] at depth z [m]: ``sigma_z = coeff * z^2``, coeff = sigma_d / (f b)."""
+    return coeff * np.asarray(z, dtype=float) ** 2
+
+
+def _subsample(p: NDArray[np.float64], n: int, rng: np.random.Generator) -> NDArray[np.float64]:
+    return p if len(p) <= n else p[rng.choice(len(p), n, replace=False)]
+
+
+def _min_depth(frame: RGBDFrame, radius: int) -> NDArray[np.float32]:
+    """(H, W) the nearest depth within ``radius`` px (NaN where none): a model edge a pixel
+    off the silhouette does not count as hiding the background."""
+    key = f"min_depth{radius}"
+    out = frame._cache.get(key)
+    if out is None:
+        import cv2
+
+        d = np.where(frame.valid, frame.depth, np.inf).astype(np.float32)
+        k = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+        out = cv2.erode(d, k)
+        out[~np.isfinite(out)] = np.nan
+        frame._cache[key] = out
+    return out  # type: ignore[return-value]
+
+
+def _violations(
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    T: NDArray[np.float64],
+    frame: RGBDFrame,
+    margin: float,
+    coeff: float = 0.0037,
+) -> NDArray[np.float64]:
+    """(K,) free-space violation of object-frame surface points (M, 3) under poses (K, 4, 4)."""
+    K = frame.intrinsics
+    pc = points @ np.swapaxes(T[:, :3, :3], 1, 2) + T[:, None, :3, 3]  # (K, M, 3)
+    nc = normals @ np.swapaxes(T[:, :3, :3], 1, 2)
+    z = pc[..., 2]
+    vis = (np.einsum("kmi,kmi->km", nc, -pc) > 0) & (z > 1e-3)
+    zs = np.where(vis, z, 1.0)
+    u = np.round(K.fx * pc[..., 0] / zs + K.cx).astype(np.int64)
+    v = np.round(K.fy * pc[..., 1] / zs + K.cy).astype(np.int64)
+    inside = vis & (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
+    near = _min_depth(frame, 2)
+    z_obs = np.full(z.shape, np.nan, np.float32)
+    z_obs[inside] = near[v[inside], u[inside]]
+    ok = np.isfinite(z_obs)
+    # stereo depth noise grows with z^2: allow 3 sigma of it on top
+    tol = margin + 3.0 * noise_sigma(z, coeff)
+    with np.errstate(invalid="ignore"):
+        bad = ok & (z_obs > z + tol)
+    return bad.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
+
+
+def free_space_violation(
+    model: ObjectModel,
+    T_camera_object: NDArray[np.float64],
+    frame: RGBDFrame,
+    margin: float,
+    noise_coeff: float = 0.0037,
+) -> float:
+    """Share of the posed model's camera-facing surface points behind which the frame sees
+    something farther away (by more than ``margin`` [m] plus 3 sigma of stereo noise): the
+    model would hide a surface that is seen, so the pose (or the identity) is wrong. Pixels
+    without depth are not counted."""
+    data = _model_data(model)
+    T = np.asarray(T_camera_object, dtype=float).reshape(1, 4, 4)
+    return float(_violations(data.points, data.normals, T, frame, margin, noise_coeff)[0])
