@@ -6,8 +6,10 @@ mask (so segmentation errors do not enter), and both presets estimate ``T_camera
 the same cloud (``default`` with the support plane our segmenter fits and the frame for its
 free-space check). Reported per preset: symmetry-aware ADD-S (median, p95), success rate (ADD-S
 < 5 mm and < 10 % of the object's diameter), acceptance rate, time per estimate (median), and
-the ratio of the thesis' time to ours. Times are warm: the per-model caches (resting poses,
-distance field, k-d tree) are built once before timing, as in an online loop.
+the ratio of the thesis' time to ours. Also: identification of our own segments among the
+scene's objects (share correct, truth = the instance with the largest overlap). Times are warm:
+the per-model caches (resting poses, distance field, k-d tree) are built once before timing, as
+in an online loop.
 
 Prints one JSON line per measurement and writes bench/results/pose_accuracy.json.
 Usage: ``.venv/bin/python bench/pose_accuracy.py [--quick] [--seeds N]``.
@@ -21,6 +23,7 @@ import numpy as np
 
 from mobigrasp.perception import (
     TabletopSegmenter,
+    detect_objects,
     estimate_pose,
     object_cloud,
     pose_preset,
@@ -40,8 +43,14 @@ def main() -> None:
         k: {"adds": [], "time": [], "success": [], "accepted": []} for k in presets
     }
     seg = TabletopSegmenter()
+    ident_ok: list[float] = []
     for sf, frame, models in sim_scenes(list(range(n))):
         plane = seg.support_plane(frame)
+        # identification: our segments, the scene's objects as candidates, truth by overlap
+        for det in detect_objects(frame, list(models.values())):
+            truth = max(sf.labels, key=lambda k: (sf.mask(k) & det.segment.mask).sum())
+            ident_ok.append(float(det.label == truth))
+            rec(kind="identification", truth=truth, label=det.label, score=round(det.score, 3))
         for name, model in models.items():
             mask = sf.mask(name)
             if (mask & frame.valid).sum() < 50:
@@ -87,6 +96,11 @@ def main() -> None:
             accepted_rate=float(np.mean(r["accepted"])),
             seconds_median=float(np.median(r["time"])),
         )
+    rec(
+        kind="identification_summary",
+        segments=len(ident_ok),
+        correct_rate=float(np.mean(ident_ok)) if ident_ok else None,
+    )
     rec(
         kind="ratio",
         thesis_over_default_time=float(

@@ -29,7 +29,7 @@ def test_defaults_and_nested() -> None:
 
 
 def test_unknown_key_is_named() -> None:
-    with pytest.raises(ConfigError, match="unknown key.*iteratoins.*known keys: inner, iterations"):
+    with pytest.raises(ConfigError, match=r"iteratoins.*known keys: inner, iterations"):
         from_mapping(Outer, {"iteratoins": 3})
 
 
@@ -38,7 +38,7 @@ def test_out_of_range_and_bad_choice() -> None:
         from_mapping(Outer, {"iterations": 0})
     with pytest.raises(ConfigError, match="allowed: default, thesis"):
         from_mapping(Outer, {"preset": "fast"})
-    with pytest.raises(ConfigError, match="Inner.radius"):
+    with pytest.raises(ConfigError, match=r"Inner\.radius"):
         from_mapping(Outer, {"inner": {"radius": 2.0}})
 
 

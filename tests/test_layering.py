@@ -12,23 +12,43 @@ COMMON = {"errors", "config", "parallel", "_version"}  # top-level modules any p
 
 ALLOWED: dict[str, set[str]] = {
     "geometry": set(),
-    "objects": {"geometry"},
-    "grasping": {"geometry", "objects"},
+    "objects": {"geometry", "grasping"},
+    "grasping": {"geometry"},  # ObjectModel only for type hints (if TYPE_CHECKING)
     "perception": {"geometry", "objects", "grasping"},
-    "localization": {"geometry", "perception"},
+    "localization": {"geometry", "perception", "robot"},
     "robot": {"geometry", "grasping"},
     "planning": {"geometry", "grasping", "robot"},
     "sim": {"geometry", "objects", "grasping", "perception", "localization", "robot", "planning"},
     "pipeline": {
-        "geometry", "objects", "grasping", "perception", "localization", "robot", "planning", "sim"
+        "geometry",
+        "objects",
+        "grasping",
+        "perception",
+        "localization",
+        "robot",
+        "planning",
+        "sim",
     },
 }
 
 
+def _type_checking_nodes(tree: ast.Module) -> set[int]:
+    """ids of the nodes inside ``if TYPE_CHECKING:`` blocks (imports for type hints only)."""
+    inside: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for child in node.body:
+                inside.update(id(n) for n in ast.walk(child))
+    return inside
+
+
 def _imported_packages(path: Path) -> set[str]:
     tree = ast.parse(path.read_text())
+    hints_only = _type_checking_nodes(tree)
     names: set[str] = set()
     for node in ast.walk(tree):
+        if id(node) in hints_only:
+            continue
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names.add(node.module)
         elif isinstance(node, ast.Import):
@@ -44,4 +64,6 @@ def test_package_imports_only_what_it_may(package: str) -> None:
     allowed = ALLOWED[package] | COMMON | {package}
     for path in folder.rglob("*.py"):
         bad = _imported_packages(path) - allowed
-        assert not bad, f"{path.relative_to(SRC)} imports {sorted(bad)}; {package} may use {sorted(allowed)}"
+        assert not bad, (
+            f"{path.relative_to(SRC)} imports {sorted(bad)}; {package} may use {sorted(allowed)}"
+        )

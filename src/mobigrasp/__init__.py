@@ -1,4 +1,4 @@
-"""mobigrasp: grasp known objects from a table with a mobile manipulator seen by a fixed RGB-D camera.
+"""mobigrasp: grasp known objects from a table with a mobile manipulator and a fixed RGB-D camera.
 
 The package is split by domain (see docs/architecture.md). Importing :mod:`mobigrasp` is cheap:
 heavy dependencies (MuJoCo, Open3D, OpenCV, Ray) load only in the subpackages that need them.

@@ -69,18 +69,23 @@ def run_jobs(
     return results
 
 
-def _run_ray(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], address: str | None, bar: Any) -> list[Any]:
+def _run_ray(
+    fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], address: str | None, bar: Any
+) -> list[Any]:
     try:
         import ray
     except ImportError as e:  # pragma: no cover - depends on the environment
-        raise MobigraspError(
-            "the ray backend needs Ray: pip install 'mobigrasp[ray]'"
-        ) from e
+        raise MobigraspError("the ray backend needs Ray: pip install 'mobigrasp[ray]'") from e
     address = address or os.environ.get("RAY_ADDRESS")
     started = False
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 ignore_reinit_error=True, configure_logging=False)
+        ray.init(
+            address=address,
+            include_dashboard=False,
+            log_to_driver=False,
+            ignore_reinit_error=True,
+            configure_logging=False,
+        )
         started = True
     try:
         remote = ray.remote(fn)

@@ -22,7 +22,9 @@ from mobigrasp.geometry import (
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
 
 
-def random_transform(rng: np.random.Generator, parent: str = "a", child: str = "b") -> RigidTransform:
+def random_transform(
+    rng: np.random.Generator, parent: str = "a", child: str = "b"
+) -> RigidTransform:
     R = Rotation.random(random_state=rng).as_matrix()
     return RigidTransform.from_rt(R, rng.normal(size=3), parent, child)
 

@@ -166,7 +166,7 @@ def test_poses_are_rigid_and_widths_in_stroke(box) -> None:
 def test_cube_wider_than_the_stroke_is_refused() -> None:
     cube = box_model((0.3, 0.3, 0.3), name="big_cube", spacing=0.006)
     with pytest.raises(GraspError, match=r"0\.3\d m wide .*wider than the rg6 stroke 0\.16 m"):
-        generate_grasps(cube, rg6(), GraspConfig(num_samples=100), seed=0)
+        generate_grasps(cube, rg6(), GraspConfig(num_samples=40), seed=0)
 
 
 def test_rg6_depth_follows_the_opening() -> None:

@@ -15,10 +15,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "grasps_from_rows14",
     "matrices_from_rows12",
     "rows12_from_matrices",
     "rows14_from_grasps",
-    "grasps_from_rows14",
 ]
 
 

@@ -149,7 +149,9 @@ class RigidTransform:
                     f"cannot compose {self.name} @ {other.name}: frame '{self.child}' does not "
                     f"match '{other.parent}'; compose only T_a_b @ T_b_c"
                 )
-            return RigidTransform(self.matrix @ other.matrix, self.parent, other.child, _checked=False)
+            return RigidTransform(
+                self.matrix @ other.matrix, self.parent, other.child, _checked=False
+            )
         return self.transform_points(other)
 
     def transform_points(self, points: ArrayLike) -> NDArray[np.float64]:
@@ -179,4 +181,3 @@ class RigidTransform:
         t = np.array2string(self.translation, precision=4)
         q = np.array2string(self.quaternion(), precision=4)
         return f"RigidTransform({self.name}, t={t}, q_wxyz={q})"
-

@@ -10,7 +10,7 @@ best after non-maximum suppression in pose space. See docs/grasping.md.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,8 +23,10 @@ from mobigrasp.grasping.gripper import ParallelJawGripper
 from mobigrasp.grasping.hand_search import HandEvaluation, evaluate_hands
 from mobigrasp.grasping.local_frames import hand_rotations, local_frames, voxel_cloud
 from mobigrasp.grasping.nms import non_maximum_suppression
-from mobigrasp.objects.model import ObjectModel
 from mobigrasp.parallel import Backend, run_jobs
+
+if TYPE_CHECKING:  # grasping works on any model with points, normals and a mesh
+    from mobigrasp.objects.model import ObjectModel
 
 __all__ = ["generate_grasps", "generate_grasps_many", "working_cloud"]
 

@@ -19,7 +19,13 @@ from mobigrasp.config import bounds
 from mobigrasp.errors import PerceptionError
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception.frame import RGBDFrame
-from mobigrasp.perception.pose import PoseConfig, PoseEstimate, estimate_pose
+from mobigrasp.perception.pose import (
+    PoseConfig,
+    PoseEstimate,
+    estimate_pose,
+    free_space_violation,
+    score_pose,
+)
 from mobigrasp.perception.pose_scoring import _model_data
 from mobigrasp.perception.segmentation import Plane
 
@@ -51,11 +57,15 @@ class Identification:
     reasons: dict[str, str]
 
 
-def _extent2(p: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Sorted (2,) extents of 2-D points along their principal axes."""
-    c = p - p.mean(axis=0)
-    _, _, vt = np.linalg.svd(c, full_matrices=False)
+def _extent2(p: NDArray[np.float64], robust: bool = False) -> NDArray[np.float64]:
+    """Sorted (2,) extents of 2-D points along their principal axes (2-98 percentiles; with
+    ``robust`` the 10-90 percentiles scaled by 1/0.8, which some per cent of points from a
+    touching neighbour do not stretch)."""
+    c = p - np.median(p, axis=0)
+    _, _, vt = np.linalg.svd(c - c.mean(axis=0), full_matrices=False)
     e = c @ vt.T
+    if robust:
+        return np.sort((np.percentile(e, 90, axis=0) - np.percentile(e, 10, axis=0)) / 0.8)[::-1]
     return np.sort(np.percentile(e, 98, axis=0) - np.percentile(e, 2, axis=0))[::-1]
 
 
@@ -94,7 +104,7 @@ def size_score(
     x = np.cross([0.0, 1.0, 0.0], n)
     x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.array([1.0, 0.0, 0.0])
     y = np.cross(n, x)
-    foot_obs = _extent2(np.stack([flat @ x, flat @ y], axis=1))
+    foot_obs = _extent2(np.stack([flat @ x, flat @ y], axis=1), robust=True)
     rests = rest_poses if rest_poses is not None else _model_data(model).stable_poses(PoseConfig())
     best = 0.0
     mp = np.asarray(model.points)
@@ -140,19 +150,28 @@ def identify(
     ranked = sorted(models, key=lambda m: -sizes[m.name])
     scores = {m.name: 0.0 for m in models}
     reasons = {m.name: f"size cue {sizes[m.name]:.2f} below {cfg.min_size_score}" for m in models}
-    best: tuple[float, float, PoseEstimate] | None = None
+    best: tuple[float, PoseEstimate] | None = None
+    check = p if len(p) <= 2000 else p[np.random.default_rng(pcfg.seed).choice(len(p), 2000)]
     for m in ranked[: cfg.max_candidates]:
         if sizes[m.name] < cfg.min_size_score:
             continue
         est = estimate_pose(m, p, plane=plane, config=pcfg, frame=frame)
         reasons[m.name] = f"size {sizes[m.name]:.2f}, {est.reason} (fitness {est.fitness:.2f})"
-        if not est.accepted:
+        if not est.accepted or est.T_camera_object is None:
             continue
         scores[m.name] = float(sizes[m.name] * est.fitness)
-        key = (round(est.fitness, 2) * (0.5 + 0.5 * sizes[m.name]), -est.rmse)
-        if best is None or key > (best[0], best[1]):
-            best = (key[0], key[1], est)
+        # accepted candidates compete on the mean truncated residual of the whole view (noise
+        # averages out over the points, a wrong shape does not) plus free-space violation
+        T = est.T_camera_object.matrix
+        _, _, d = score_pose(m, check, T, pcfg.inlier_distance)
+        cost = float(np.minimum(d, pcfg.search_truncation).mean())
+        if frame is not None:
+            viol = free_space_violation(m, T, frame, pcfg.free_space_margin, pcfg.depth_noise_coeff)
+            cost += pcfg.search_truncation * viol
+        cost *= 2.0 - sizes[m.name]  # a poor size fit counts against the candidate
+        if best is None or cost < best[0]:
+            best = (cost, est)
     if best is None:
         return Identification(UNKNOWN, 0.0, None, scores, reasons)
-    est = best[2]
+    est = best[1]
     return Identification(est.object_name, scores[est.object_name], est, scores, reasons)

@@ -172,10 +172,14 @@ class _Timer:
 
 
 def _execution_pieces(plan: MotionPlan) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """(times from 0, q) of to-pre-grasp + approach, lift and retreat."""
+    """(times from 0, q) of the pieces executed one by one: ``retract`` (the hand rising with
+    its current opening, when planning needed a via point), ``approach`` (the transfer to the
+    pre-grasp and the straight approach, hand open), ``lift`` and ``retreat``."""
     t, q, s = plan.arm.times, plan.arm.q, plan.arm_pieces
+    first = s.get("to_via", 0) if "retract" in s else 0
     cuts = {
-        "approach": (0, s["lift"]),
+        "retract": (0, first),
+        "approach": (first, s["lift"]),
         "lift": (s["lift"], s["retreat"]),
         "retreat": (s["retreat"], len(t) - 1),
     }
@@ -184,6 +188,16 @@ def _execution_pieces(plan: MotionPlan) -> dict[str, tuple[np.ndarray, np.ndarra
         if b > a:
             out[name] = (t[a : b + 1] - t[a], q[a : b + 1])
     return out
+
+
+def _refuse_unsafe(plan: MotionPlan) -> None:
+    """PipelineStop when planning could not make the transfer to the pre-grasp collision-free."""
+    bad = [n for n in plan.notes if "collide" in n]
+    if bad:
+        raise PipelineStop(
+            "arm motion",
+            f"the planned arm motion is not collision-free: {bad[0]}; the arm does not move",
+        )
 
 
 def run_grasp(
@@ -369,6 +383,7 @@ def _run(
             frame = env.read()
         _localize(env, frame, config, timer, frames)
         plan = _plan(env, target, g_cam, obstacles_cam, config, timer, frames, result)
+    _refuse_unsafe(plan)
     result.plan = {**plan.summary(), **base, "base_moves": result.base_moves}
     result.plan["energy_J"] = result.plan["energy_arm_J"] + base["energy_base_J"]
     result.plan["duration_s"] = plan.arm.duration + base["base_duration_s"]
@@ -412,6 +427,10 @@ def _execute(
     pieces = _execution_pieces(plan)
     hand: dict[str, Any] = {}
     obj: dict[str, Any] = {}
+    if "retract" in pieces:
+        with timer.stage("retract") as d:
+            robot.execute_trajectory(*pieces["retract"])
+            d.append(f"{pieces['retract'][0][-1]:.2f} s (via point above the pre-grasp)")
     with timer.stage("open") as d:
         robot.set_gripper(plan.grasp.width_open, config.grip_force)
         d.append(f"{1000 * plan.grasp.width_open:.0f} mm")

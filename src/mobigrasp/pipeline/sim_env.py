@@ -61,13 +61,15 @@ class SimEnvironment:
     Args:
         world: the scene (with DORA).
         monitor_steps: physics steps between monitor samples.
-        speed_tolerance: a joint speed counts as a violation above ``qd_max`` times this.
+        speed_tolerance: a joint speed counts as a violation above ``qd_max`` times this
+            (default 1.02: trajectories are timed at 98 % of the limits, and the PD tracking
+            overshoots a planned speed by up to about 1 %; more is a real violation).
     """
 
     camera_frame = "camera"
 
     def __init__(
-        self, world: SimWorld, *, monitor_steps: int = 10, speed_tolerance: float = 1.0
+        self, world: SimWorld, *, monitor_steps: int = 10, speed_tolerance: float = 1.02
     ) -> None:
         if world.robot is None:
             from mobigrasp.errors import SimulationError
