@@ -14,23 +14,17 @@ poses to floating-point rounding.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mobigrasp.errors import InvalidMeshError, LibraryError
-from mobigrasp.objects.store import make_grasp_set
+from mobigrasp.grasping.gpd_format import gpd_rows_from_grasps, grasps_from_gpd_rows
+from mobigrasp.grasping.gripper import ParallelJawGripper
 
-
-class GripperDepth(Protocol):
-    """What the thesis formats need of a gripper (``mobigrasp.grasping.ParallelJawGripper``)."""
-
-    name: str
-
-    def check_width(self, width: Any) -> NDArray[np.float64]: ...
-
-    def finger_depth(self, width: Any) -> NDArray[np.float64]: ...
+# What the thesis formats need of a gripper: its name and its width -> finger depth curve.
+GripperDepth = ParallelJawGripper
 
 
 __all__ = [
@@ -44,36 +38,6 @@ __all__ = [
 ]
 
 _FMT = "%.17g"
-
-
-def gpd_rows_from_grasps(grasps: Any, gripper: GripperDepth) -> NDArray[np.float64]:
-    """GraspSet -> (N, 14) GPD rows ``[x y z r11..r33 width score]`` (hand bottom position)."""
-    if grasps.gripper != gripper.name:
-        raise LibraryError(
-            f"grasps are for gripper {grasps.gripper!r}, not {gripper.name!r}; pass that gripper"
-        )
-    T = grasps.poses
-    depth = gripper.finger_depth(grasps.widths)
-    bottom = T[:, :3, 3] - T[:, :3, 0] * depth[:, None]
-    return np.hstack(
-        [
-            bottom,
-            T[:, :3, :3].reshape(-1, 9),
-            grasps.widths[:, None],
-            grasps.quality[:, None],
-        ]
-    )
-
-
-def grasps_from_gpd_rows(rows: NDArray[np.float64], gripper: GripperDepth) -> Any:
-    """(N, 14) GPD rows -> GraspSet of ``gripper`` (grasp centres = bottom + approach * depth)."""
-    rows = np.asarray(rows, dtype=float).reshape(-1, 14)
-    R = rows[:, 3:12].reshape(-1, 3, 3)
-    widths = gripper.check_width(rows[:, 12])
-    T = np.tile(np.eye(4), (len(rows), 1, 1))
-    T[:, :3, :3] = R
-    T[:, :3, 3] = rows[:, :3] + R[:, :, 0] * gripper.finger_depth(widths)[:, None]
-    return make_grasp_set(T, widths, rows[:, 13], None, gripper.name, "object")
 
 
 def write_thesis_points(path: str | Path, points: NDArray[np.float64]) -> Path:

@@ -45,6 +45,8 @@ class PipelineConfig:
         min_segment_area: [px] smallest object segment at 1280x720 (scaled with resolution).
         base_tolerance: (position [m], heading [rad]) the base must reach its goal within.
         max_base_moves: at most this many base moves before giving up.
+        max_replans: grasps dropped (and the choice re-run) when planning finds no
+            collision-free transfer to the chosen grasp's pre-grasp.
         outcome: the outcome-class thresholds.
     """
 
@@ -73,6 +75,7 @@ class PipelineConfig:
     min_segment_area: int = field(default=150, metadata=bounds(1, 10**7))
     base_tolerance: tuple[float, float] = (0.005, 0.005)
     max_base_moves: int = field(default=2, metadata=bounds(0, 10))
+    max_replans: int = field(default=4, metadata=bounds(0, 100))
     outcome: OutcomeConfig = field(default_factory=OutcomeConfig)
 
     def __post_init__(self) -> None:

@@ -190,9 +190,14 @@ def _execution_pieces(plan: MotionPlan) -> dict[str, tuple[np.ndarray, np.ndarra
     return out
 
 
+def _unsafe_notes(plan: MotionPlan) -> list[str]:
+    """Planning's notes that say the plan collides somewhere (an unchecked transfer)."""
+    return [n for n in plan.notes if "collide" in n]
+
+
 def _refuse_unsafe(plan: MotionPlan) -> None:
     """PipelineStop when planning could not make the transfer to the pre-grasp collision-free."""
-    bad = [n for n in plan.notes if "collide" in n]
+    bad = _unsafe_notes(plan)
     if bad:
         raise PipelineStop(
             "arm motion",
@@ -310,20 +315,32 @@ def _plan(
         d.append(f"{len(g_world)} grasps, {len(obstacles)} obstacle points")
     with timer.stage("grasp choice + base placement") as d:
         st = env.robot.state()
-        plan = plan_motion(
-            g_world,
-            model,
-            frames.base_pose,
-            st.q,
-            env.table,
-            obstacles,
-            width_current=st.gripper_width,
-            config=placement_config(config),
-        )
+        index = np.arange(len(g_world))  # rows of g_world still in the running
+        dropped: list[int] = []
+        while True:
+            plan = plan_motion(
+                g_world.subset(index),
+                model,
+                frames.base_pose,
+                st.q,
+                env.table,
+                obstacles,
+                width_current=st.gripper_width,
+                config=placement_config(config),
+            )
+            chosen = int(index[plan.grasp.index])
+            if not _unsafe_notes(plan) or len(dropped) >= config.max_replans:
+                break
+            # planning found no collision-free transfer to this grasp's pre-grasp: next grasp
+            dropped.append(chosen)
+            index = index[index != chosen]
+            if len(index) == 0:
+                break
         result.explain = explain_lines(plan.grasp.records, top=3)
         d.append(
-            f"grasp #{plan.grasp.index} ({plan.grasp.rule}), base "
-            f"{plan.base_distance:.2f} m, arm {plan.arm_joint_travel:.2f} rad"
+            f"grasp #{chosen} ({plan.grasp.rule}), base {plan.base_distance:.2f} m, arm "
+            f"{plan.arm_joint_travel:.2f} rad"
+            + (f"; dropped {dropped} (no collision-free transfer)" if dropped else "")
         )
     return plan
 
