@@ -65,6 +65,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps({"error": type(e).__name__, "message": str(e)}))
         print(f"mobigrasp: error: {e}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # output piped into head & co.: not an error
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("mobigrasp: interrupted", file=sys.stderr)
         return 130

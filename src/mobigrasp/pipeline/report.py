@@ -93,7 +93,7 @@ def write_chart(
     import numpy as np
 
     keys = [k for k in ("ours", "thesis") if k in summary]
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5), gridspec_kw={"width_ratios": [3, 1]})
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5.0), gridspec_kw={"width_ratios": [3, 1]})
     colours = {"smooth": "#4c9a2a", "non-smooth": "#e0a526", "failure": "#c0392b"}
     width = 0.8 / max(len(keys), 1)
     x = np.arange(len(rows))
@@ -121,7 +121,7 @@ def write_chart(
     ax.set_xticks(x, rows)
     ax.set_ylabel("trials [%]")
     ax.set_title("outcome per object (plain: ours, hatched: thesis recipe)")
-    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    ax.legend(fontsize=7, ncol=6, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     names = [*keys, *(["thesis real robot"] if reference else [])]
     succ = [summary[k]["success_rate"] for k in keys] + (
         [reference["success_rate"]] if reference else []
@@ -138,7 +138,7 @@ def write_chart(
     bx.legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 

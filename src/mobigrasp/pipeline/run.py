@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from mobigrasp.errors import MobigraspError
+from mobigrasp.errors import MobigraspError, PlanningError
 from mobigrasp.grasping.grasp_set import GraspSet
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception import PoseEstimate, RGBDFrame, grasps_in_camera
@@ -318,16 +318,21 @@ def _plan(
         index = np.arange(len(g_world))  # rows of g_world still in the running
         dropped: list[int] = []
         while True:
-            plan = plan_motion(
-                g_world.subset(index),
-                model,
-                frames.base_pose,
-                st.q,
-                env.table,
-                obstacles,
-                width_current=st.gripper_width,
-                config=placement_config(config),
-            )
+            try:
+                plan = plan_motion(
+                    g_world.subset(index),
+                    model,
+                    frames.base_pose,
+                    st.q,
+                    env.table,
+                    obstacles,
+                    width_current=st.gripper_width,
+                    config=placement_config(config),
+                )
+            except PlanningError as e:
+                raise PipelineStop(
+                    "grasp choice", f"no feasible grasp and motion: {e}; the robot does not move"
+                ) from e
             chosen = int(index[plan.grasp.index])
             if not _unsafe_notes(plan) or len(dropped) >= config.max_replans:
                 break
