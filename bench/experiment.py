@@ -3,7 +3,9 @@
 Both presets run the thesis' protocol (:mod:`mobigrasp.pipeline.experiment`) on the same seeds,
 so they see the same placements and sensor noise; the thesis recipe (preset ``thesis``: its
 RANSAC + ICP pose, the closest-grasp rule, a constant TCP) is the baseline measured in the same
-run. Per preset: median wall time of each stage [s], the time from the camera frame to the
+run. Per preset: median wall time of each stage [s] (our ``pose`` stage only reuses the estimate
+made during identification; ``pose estimate (target)`` is the estimator's own time for the target
+in both), the time from the camera frame to the
 first arm motion ("think time"), success and smooth rates, and the safety counts; then the
 ratios ours / thesis.
 
@@ -84,6 +86,8 @@ def main() -> None:
                 stages.setdefault(k, []).append(v)
             if "open" in per:
                 think.append(sum(v for k, v in per.items() if k not in MOTION))
+        # the target's pose estimate itself (ours: made inside identification and reused)
+        stages["pose estimate (target)"] = [r["pose"]["seconds"] for r in recs if r["pose"]]
         med[preset] = {k: float(np.median(v)) for k, v in stages.items()}
         med[preset]["think"] = float(np.median(think)) if think else float("nan")
         for k, v in med[preset].items():

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -92,3 +93,61 @@ def stats(values: list[float]) -> dict[str, float]:
         "p95": float(np.percentile(v, 95)),
         "mean": float(v.mean()),
     }
+
+
+YCB = REPO / ".." / "shared" / "data" / "ycb"
+THESIS_NAMES = ("bottle", "box", "carton", "medicine_box")
+
+
+def bench_models(ycb: Path | None = None) -> dict[str, Any]:
+    """{name: ObjectModel}: the thesis' four primitives and the four YCB scans (glTF meshes
+    with the masses of their SDF files) under ``ycb`` (default the shared data)."""
+    from mobigrasp.objects import import_mesh, thesis_object
+
+    root = Path(os.environ.get("MOBIGRASP_SHARED", REPO / ".." / "shared")) / "data" / "ycb"
+    root = ycb or root
+    models = {n: thesis_object(n) for n in THESIS_NAMES}
+    for mesh in sorted((root / "meshes").glob("*.gltf")):
+        stem = mesh.stem.removesuffix("_textured")
+        m = import_mesh(mesh, sdf=root / f"{stem}.sdf")
+        models[m.name] = m
+    return models
+
+
+def varied_scenes(
+    models: list[Any],
+    seed: int,
+    count: int,
+    mode: str = "1280x720",
+    table_size: tuple[float, float] = (1.6, 0.8),
+) -> Iterator[tuple[int, Any, Any, dict]]:
+    """(scene seed, SimFrame, perception RGBDFrame, {name: ObjectModel}) for ``count`` scenes
+    with all ``models`` on a ``table_size`` [m] table (seeded resting poses) and the fixed
+    camera moved by a seeded offset (position x +0..0.4 m away from the table, y +-0.25 m,
+    z +-0.15 m; target +-0.1 m), so that objects are seen from different distances and angles. Scenes whose objects do not fit are skipped."""
+    import dataclasses
+
+    from mobigrasp.errors import MobigraspError
+    from mobigrasp.perception import frame_from_sim
+    from mobigrasp.sim import SceneConfig, SimWorld
+
+    names = tuple(m.name for m in models)
+    for s in range(seed, seed + count):
+        rng = np.random.default_rng(5000 + s)
+        base = SceneConfig(seed=s, objects=names)
+        base = dataclasses.replace(base, table=dataclasses.replace(base.table, size=table_size))
+        cam = base.camera
+        pos = np.asarray(cam.position) + rng.uniform([0.0, -0.25, -0.15], [0.4, 0.25, 0.15])
+        tgt = np.asarray(cam.target) + rng.uniform(-0.1, 0.1, 3)
+        cam = dataclasses.replace(
+            cam, mode=mode, position=tuple(map(float, pos)), target=tuple(map(float, tgt))
+        )
+        cfg = dataclasses.replace(base, camera=cam)
+        try:
+            with SimWorld(cfg, objects=models) as world:
+                sf = world.render()
+        except MobigraspError as err:  # e.g. the objects do not fit on the table
+            print(f"scene {s} skipped: {err}", file=sys.stderr)
+            continue
+        frame = frame_from_sim(sf.rgb, sf.depth, sf.intrinsics.K, frame="camera")
+        yield s, sf, frame, {m.name: m for m in models}

@@ -130,7 +130,11 @@ def run(args: argparse.Namespace) -> int:
             "the second (carton_half) is the same carton half full (0.75 kg instead "
             "of 1.5 kg), recognised as 'carton'."
         )
+    configs: dict[str, Any] = {}
+    for r in records:  # each preset's full configuration once, trials name their preset
+        configs.setdefault(r["preset"], r.pop("config", None))
     meta = {
+        "pipeline_configs": configs,
         "experiment": args.experiment_name,
         "trials_per_object": args.trials,
         "seed": args.seed,

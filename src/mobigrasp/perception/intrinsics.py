@@ -109,6 +109,11 @@ class CameraIntrinsics:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @property
+    def fovy_deg(self) -> float:
+        """Vertical field of view [deg] (what a MuJoCo camera is set up with)."""
+        return float(np.degrees(2.0 * np.arctan(self.height / 2.0 / self.fy)))
+
+    @property
     def shape(self) -> tuple[int, int]:
         """(height, width) of the image, numpy order."""
         return (self.height, self.width)

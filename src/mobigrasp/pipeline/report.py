@@ -168,6 +168,6 @@ def write_report(
         "notes": list(notes),
         "trials": list(records),
     }
-    js.write_text(json.dumps(data, indent=1, default=float))
+    js.write_text(json.dumps(data, default=float))
     png = write_chart(summary, rows, out / f"{name}.png", reference)
     return {"markdown": md, "json": js, "chart": png}

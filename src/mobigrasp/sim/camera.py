@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from mobigrasp.config import bounds, choices
 from mobigrasp.errors import SimulationError
 from mobigrasp.geometry import RigidTransform
+from mobigrasp.perception.intrinsics import CameraIntrinsics
 
 __all__ = [
     "CAMERA_MODES",
@@ -57,35 +58,6 @@ def camera_mode(mode: str) -> tuple[int, int]:
         known = ", ".join(f"{k} ({n})" for n, k in _ALIASES.items())
         raise SimulationError(f"unknown camera mode {mode!r}; the ZED2 modes are: {known}")
     return CAMERA_MODES[key]
-
-
-@dataclass(frozen=True)
-class CameraIntrinsics:
-    """Pinhole intrinsics [px] of an image ``width`` x ``height`` (OpenCV pixel centres)."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @property
-    def K(self) -> NDArray[np.float64]:
-        """(3, 3) camera matrix."""
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    def project(self, points_camera: ArrayLike) -> NDArray[np.float64]:
-        """Pixel coordinates (N, 2) (u right, v down) of points (N, 3) [m], camera frame."""
-        p = np.atleast_2d(np.asarray(points_camera, dtype=float))
-        return np.stack(
-            [self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1
-        )
-
-    @property
-    def fovy_deg(self) -> float:
-        """Vertical field of view [deg] (what MuJoCo's camera needs)."""
-        return float(np.degrees(2.0 * np.arctan(self.height / 2.0 / self.fy)))
 
 
 def intrinsics_for_mode(mode: str, hfov_deg: float = 110.0) -> CameraIntrinsics:
