@@ -95,7 +95,6 @@ def stats(values: list[float]) -> dict[str, float]:
     }
 
 
-YCB = REPO / ".." / "shared" / "data" / "ycb"
 THESIS_NAMES = ("bottle", "box", "carton", "medicine_box")
 
 
@@ -104,13 +103,15 @@ def bench_models(ycb: Path | None = None) -> dict[str, Any]:
     with the masses of their SDF files) under ``ycb`` (default the shared data)."""
     from mobigrasp.objects import import_mesh, thesis_object
 
-    root = Path(os.environ.get("MOBIGRASP_SHARED", REPO / ".." / "shared")) / "data" / "ycb"
-    root = ycb or root
+    shared = Path(os.environ.get("MOBIGRASP_SHARED", REPO / ".." / "shared"))
+    root = ycb or shared / "data" / "ycb"
     models = {n: thesis_object(n) for n in THESIS_NAMES}
     for mesh in sorted((root / "meshes").glob("*.gltf")):
         stem = mesh.stem.removesuffix("_textured")
         m = import_mesh(mesh, sdf=root / f"{stem}.sdf")
         models[m.name] = m
+    if len(models) != len(THESIS_NAMES) + 4:
+        raise SystemExit(f"expected the four YCB meshes under {root / 'meshes'}")
     return models
 
 
@@ -124,7 +125,8 @@ def varied_scenes(
     """(scene seed, SimFrame, perception RGBDFrame, {name: ObjectModel}) for ``count`` scenes
     with all ``models`` on a ``table_size`` [m] table (seeded resting poses) and the fixed
     camera moved by a seeded offset (position x +0..0.4 m away from the table, y +-0.25 m,
-    z +-0.15 m; target +-0.1 m), so that objects are seen from different distances and angles. Scenes whose objects do not fit are skipped."""
+    z +-0.15 m; target +-0.1 m), so that objects are seen from different distances and angles.
+    Scenes whose objects do not fit are skipped."""
     import dataclasses
 
     from mobigrasp.errors import MobigraspError

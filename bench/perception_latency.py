@@ -5,10 +5,15 @@ On rendered DORA scenes (HD720, ZED2-like noise), each stage is timed separately
 masks), ``clouds`` (mask -> points + statistical outlier removal, all segments), ``pose`` (the
 known object of each segment, ``default`` preset), ``identify`` (all scene objects as
 candidates, with poses), ``localize`` (tag detection + bundle PnP + depth refinement).
-End to end: ``segment + clouds + pose + localize`` for all segments (known identities), for
-the first segment only (the online case: one target), and with identification; the
-baseline is the same pipeline with the thesis' pose recipe, measured in the
-same run on the same frames (target: 33 ms median, one camera frame at 30 Hz).
+End to end: ``segment + clouds + pose + localize`` for all segments (known identities) and
+with identification. The online case (target: 33 ms median, one camera frame at 30 Hz): one
+target, the largest segment, from a fresh HD720 frame (nothing cached) to its stored grasps
+in the camera frame (``segment(limit=1)`` + cloud + ``default`` pose + ``grasps_in_camera``),
+beside two baselines timed in the same run on the same frames: ``target_before`` (the settings
+before the latency work: every segment refined, the free-space check on every coarse
+hypothesis, all 4 ICP starts, a fixed Tukey kernel) and ``target_thesis`` (the thesis' pose recipe). Localisation (tags
+-> base pose) is not on the path to camera-frame grasps; it is timed alone and added in the
+``*_with_localize`` lines.
 
 Prints one JSON line per measurement and writes bench/results/perception_latency.json.
 Usage: ``.venv/bin/python bench/perception_latency.py [--quick] [--repeats 3]``.
@@ -24,10 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from mobigrasp.grasping.generate import generate_grasps
+from mobigrasp.grasping.gripper import rg6
 from mobigrasp.localization import TagLayout, localize
 from mobigrasp.perception import (
     TabletopSegmenter,
     estimate_pose,
+    grasps_in_camera,
     identify,
     object_cloud,
     pose_preset,
@@ -36,6 +44,17 @@ from mobigrasp.robot.specs import DoraSpec
 from perception_common import Recorder, sim_scenes, stats
 
 CPU: dict[str, list[float]] = {}
+# the default preset and segmentation as they were before the latency work: every segment
+# refined at full resolution, the free-space check on every coarse hypothesis, all 4 ICP
+# starts (no early exit), a fixed 10 mm Tukey kernel
+BEFORE = pose_preset("default", violation_candidates=720, early_exit_fitness=2.0, tukey_sigmas=0.0)
+
+
+def fresh(frame: Any) -> None:
+    """Forget what the frame has cached (organized clouds, validity, min-depth image): the
+    online path starts from a new camera frame every time."""
+    frame._cache.clear()
+    frame.__dict__.pop("valid", None)
 
 
 def timed(fn: Callable[[], Any], repeats: int, key: str = "") -> tuple[float, Any]:
@@ -62,6 +81,7 @@ def main() -> None:
     seg = TabletopSegmenter()
     layout = TagLayout.from_specs(DoraSpec().tags)
     presets = {"default": pose_preset("default"), "thesis": pose_preset("thesis")}
+    grasps: dict[str, Any] = {}
     acc: dict[str, list[float]] = {}
 
     def add(key: str, v: float) -> None:
@@ -74,6 +94,9 @@ def main() -> None:
         )
         # the ground-truth object of each segment (largest overlap with the instance masks)
         names = [max(models, key=lambda n: (sf.mask(n) & s.mask).sum()) for s in segs]
+        for n in models:  # the stored grasps of each object (made offline)
+            if n not in grasps:
+                grasps[n] = generate_grasps(models[n], rg6(), seed=0)
         t_loc, _ = timed(lambda: localize(frame, layout), args.repeats, "localize")
         row: dict[str, Any] = {
             "seed_frame": sf.time,
@@ -104,14 +127,45 @@ def main() -> None:
             row[f"pose_{key}_ms"] = 1000 * t_pose
             add(f"pose_{key}", t_pose)
             add(f"end_to_end_{key}", t_seg + t_cloud + t_pose + t_loc)
-        # the online case: one target (the first segment), its cloud, pose, and the robot
-        t_c1, c1 = timed(lambda: object_cloud(frame, segs[0].mask), args.repeats, "cloud_target")
-        t_p1, _ = timed(
-            lambda: estimate_pose(models[names[0]], c1, plane=segs[0].plane, frame=frame),
+        one = seg.segment(frame, limit=1)
+        target = {None: names[0], 1: max(models, key=lambda n: (sf.mask(n) & one[0].mask).sum())}
+        # the online case: one target (the largest segment) from the frame to its grasps in
+        # the camera frame; "before": all segments refined and the earlier pose settings
+        for key, limit, cfg in (
+            ("target", 1, presets["default"]),
+            ("target_before", None, BEFORE),
+            ("target_thesis", 1, presets["thesis"]),
+        ):
+            reps = 1 if key == "target_thesis" else args.repeats
+            kw = {"frame": frame} if key != "target_thesis" else {}
+
+            def online(limit=limit, cfg=cfg, kw=kw) -> Any:
+                fresh(frame)
+                s0 = seg.segment(frame, limit=limit)[0]
+                name = target[limit]
+                est = estimate_pose(
+                    models[name], object_cloud(frame, s0.mask), plane=s0.plane, config=cfg, **kw
+                )
+                return grasps_in_camera(grasps[name], est) if est.accepted else None
+
+            t_on, out = timed(online, reps, key)
+            row[f"{key}_grasps"] = -1 if out is None else len(out)
+            row[f"{key}_ms"] = 1000 * t_on
+            add(key, t_on)
+            add(f"{key}_with_localize", t_on + t_loc)
+        # the stages of the target path
+        t_s1, s1 = timed(lambda: seg.segment(frame, limit=1), args.repeats, "segment_target")
+        t_c1, c1 = timed(lambda: object_cloud(frame, s1[0].mask), args.repeats, "cloud_target")
+        t_p1, e1 = timed(
+            lambda: estimate_pose(models[names[0]], c1, plane=s1[0].plane, frame=frame),
             args.repeats,
             "pose_target",
         )
-        add("end_to_end_target_default", t_seg + t_c1 + t_p1 + t_loc)
+        t_g1, _ = timed(
+            lambda: grasps_in_camera(grasps[names[0]], e1), args.repeats, "grasps_target"
+        )
+        for k, v in (("segment", t_s1), ("cloud", t_c1), ("pose", t_p1), ("grasps", t_g1)):
+            add(f"{k}_target", v)
         cands = list(models.values())
         t_id, _ = timed(
             lambda: [identify(p, cands, plane=s.plane, frame=frame) for s, p in zip(segs, clouds)],
@@ -134,11 +188,25 @@ def main() -> None:
         for i in range(len(CPU["segment"]))
     ]
     rec(kind="stage", stage="end_to_end_default", unit="ms", clock="cpu", **stats(cpu_e2e))
-    cpu_t = [
-        sum(CPU[k][i] for k in ("segment", "cloud_target", "pose_target", "localize"))
-        for i in range(len(CPU["segment"]))
-    ]
-    rec(kind="stage", stage="end_to_end_target_default", unit="ms", clock="cpu", **stats(cpu_t))
+    loc = CPU["localize"]
+    for key in ("target", "target_before", "target_thesis"):
+        with_loc = [a + b for a, b in zip(CPU[key], loc)]
+        rec(kind="stage", stage=f"{key}_with_localize", unit="ms", clock="cpu", **stats(with_loc))
+    for clock, src in (("wall", acc), ("cpu", CPU)):
+        rec(
+            kind="target",
+            clock=clock,
+            target_ms=33.0,
+            frame_to_camera_grasps_median_ms=round(float(np.median(src["target"])), 2),
+            before_median_ms=round(float(np.median(src["target_before"])), 2),
+            thesis_median_ms=round(float(np.median(src["target_thesis"])), 2),
+            before_over_after=round(
+                float(np.median(src["target_before"]) / np.median(src["target"])), 2
+            ),
+            thesis_over_after=round(
+                float(np.median(src["target_thesis"]) / np.median(src["target"])), 2
+            ),
+        )
     rec(
         kind="ratio",
         end_to_end_thesis_over_default=float(

@@ -12,6 +12,7 @@ from mobigrasp.perception.pose_scoring import (
     _ModelData,
     _subsample,
     _violations,
+    noise_sigma,
 )
 from mobigrasp.perception.segmentation import Plane
 
@@ -82,6 +83,17 @@ def _free_hypotheses(data: _ModelData, pts: NDArray[np.float64]) -> NDArray[np.f
     return T
 
 
+def _best_per_group(
+    cost: NDArray[np.float64], groups: NDArray[np.int64], m: int
+) -> NDArray[np.int64]:
+    """Indices of the ``m`` lowest-cost entries of each group (all groups at once)."""
+    order = np.lexsort((cost, groups))
+    g = groups[order]
+    start = np.searchsorted(g, g, side="left")  # first position of each entry's group
+    rank = np.arange(len(g)) - start
+    return np.sort(order[rank < m])
+
+
 def _estimate_default(
     data: _ModelData,
     pts: NDArray[np.float64],
@@ -100,27 +112,37 @@ def _estimate_default(
     q = _subsample(pts, cfg.search_points, rng)
     Ti = _inverse(hyps)
     qo = q @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3]
-    cost = data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
+    cost = dist_cost = data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
     idx = rng.choice(len(data.points), min(300, len(data.points)), replace=False)
     sub_p, sub_n = data.points[idx], data.normals[idx]
     if frame is not None:  # visible-surface agreement: the model must not hide seen surfaces
-        cost = cost + cfg.search_truncation * _violations(
-            sub_p, sub_n, hyps, frame, cfg.free_space_margin, cfg.depth_noise_coeff
+        # only for the best few of each resting pose by distance: a violation only adds cost,
+        # and the refinement starts from each resting pose's best
+        keep = _best_per_group(cost, groups, cfg.violation_candidates)
+        viol = _violations(
+            sub_p, sub_n, hyps[keep], frame, cfg.free_space_margin, cfg.depth_noise_coeff
         )
+        cost = np.full_like(cost, np.inf)
+        cost[keep] = dist_cost[keep] + cfg.search_truncation * viol
     # refine the best hypothesis of each resting pose (diverse starts), best resting poses first
     order = np.argsort(cost)
     _, first = np.unique(groups[order], return_index=True)
     best = order[np.sort(first)][: cfg.refine_candidates]
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
+    check = _subsample(pts, 2 * cfg.icp_points, rng)
+    sigma = noise_sigma(check[:, 2], cfg.depth_noise_coeff)
+    # the robust kernel (and the correspondence gate) at least tukey_sigmas x the depth noise
+    tukey = max(cfg.tukey_k, cfg.tukey_sigmas * float(np.median(sigma)))
+    gate = max(cfg.icp_distance, 2.0 * tukey)
     est = o3d.pipelines.registration.TransformationEstimationPointToPlane(
-        o3d.pipelines.registration.TukeyLoss(k=cfg.tukey_k)
+        o3d.pipelines.registration.TukeyLoss(k=tukey)
     )
     crit = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations)
-    check = _subsample(pts, 2 * cfg.icp_points, rng)
+    inlier_gate = cfg.inlier_distance + 2.0 * sigma
     results: list[tuple[float, NDArray[np.float64]]] = []
     for k in best:
         res = o3d.pipelines.registration.registration_icp(
-            src, data.o3d_cloud(), cfg.icp_distance, Ti[k], est, crit
+            src, data.o3d_cloud(), gate, Ti[k], est, crit
         )
         if res.fitness > 0:
             T = _inverse(np.asarray(res.transformation))
@@ -138,6 +160,9 @@ def _estimate_default(
             d, _ = data.tree.query(check @ Tinv[:3, :3].T + Tinv[:3, 3])
             cost_k = float(np.minimum(d, cfg.search_truncation).mean())
             results.append((cost_k + cfg.search_truncation * viol, T))
+            # converged well: (almost) every view point on the model, nothing seen hidden
+            if float(np.mean(d < inlier_gate)) >= cfg.early_exit_fitness and viol <= 0.02:
+                break
     if not results:
         return None, (
             f"ICP found no model point within {cfg.icp_distance} m of the view from any "

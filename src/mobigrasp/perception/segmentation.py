@@ -341,8 +341,14 @@ class TabletopSegmenter:
         s = _grid_stride(self.config, frame.intrinsics.width)
         return fit_support_plane(frame.organized_cloud(s), self.config)
 
-    def segment(self, frame: RGBDFrame) -> list[Segment]:
-        """Segments sorted by area (largest first); empty when nothing stands on the plane."""
+    def segment(self, frame: RGBDFrame, limit: int | None = None) -> list[Segment]:
+        """Segments sorted by area (largest first); empty when nothing stands on the plane.
+
+        ``limit``: full-resolution masks for only the ``limit`` largest components (by their
+        area on the grid): the online case of one target skips the others' refinement.
+        """
+        if limit is not None and limit < 1:
+            raise PerceptionError(f"limit must be None or >= 1, got {limit}")
         import cv2
         from scipy import ndimage
 
@@ -382,6 +388,8 @@ class TabletopSegmenter:
         keep = np.flatnonzero((sizes >= min_cells) & grounded)
         if len(keep) == 0:
             return []
+        if limit is not None:  # largest first, stop once ``limit`` masks are made
+            keep = keep[np.argsort(-sizes[keep], kind="stable")]
         # full resolution, inside each component's box: upsample the grid label, grow into
         # above-plane or depthless pixels nearby, close, fill holes
         H, W = frame.shape
@@ -393,6 +401,8 @@ class TabletopSegmenter:
         pad = 2 * s + k
         segments: list[Segment] = []
         for lab in keep:
+            if limit is not None and len(segments) >= limit:
+                break
             sl = boxes[lab - 1]
             v0, v1 = max(sl[0].start * s - pad, 0), min(sl[0].stop * s + pad, H)
             u0, u1 = max(sl[1].start * s - pad, 0), min(sl[1].stop * s + pad, W)

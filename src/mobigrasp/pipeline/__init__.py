@@ -18,7 +18,8 @@ from mobigrasp.pipeline.outcome import (
     classify_outcome,
     failed_before_lift,
 )
-from mobigrasp.pipeline.run import GraspResult, StageRecord, run_grasp
+from mobigrasp.pipeline.result import GraspResult, StageRecord, StageTimer
+from mobigrasp.pipeline.run import run_grasp
 from mobigrasp.pipeline.sim_env import SafetyCounts, SimEnvironment
 from mobigrasp.pipeline.stages import (
     Detection,
@@ -50,6 +51,7 @@ __all__ = [
     "SafetyCounts",
     "SimEnvironment",
     "StageRecord",
+    "StageTimer",
     "build_object",
     "classify_outcome",
     "constant_tcp_gripper",

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mobigrasp.objects.model import ObjectModel
-from mobigrasp.pipeline.run import GraspResult
+from mobigrasp.pipeline.result import GraspResult
 from mobigrasp.pipeline.sim_env import SimEnvironment
 
 __all__ = ["overlay_image", "write_demo_images", "write_png"]

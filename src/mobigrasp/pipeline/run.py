@@ -15,10 +15,7 @@ reachable from where it stands; it then localises again and re-plans the arm.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -29,7 +26,8 @@ from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception import PoseEstimate, RGBDFrame, grasps_in_camera
 from mobigrasp.pipeline.config import PipelineConfig
 from mobigrasp.pipeline.frames import RunFrames
-from mobigrasp.pipeline.outcome import GraspOutcome, PoseTrace, classify_outcome, failed_before_lift
+from mobigrasp.pipeline.outcome import PoseTrace, classify_outcome, failed_before_lift
+from mobigrasp.pipeline.result import GraspResult, StageTimer
 from mobigrasp.pipeline.sim_env import SimEnvironment
 from mobigrasp.pipeline.stages import (
     Detection,
@@ -45,130 +43,7 @@ from mobigrasp.pipeline.stages import (
 )
 from mobigrasp.planning import MotionPlan, explain_lines, plan_motion
 
-__all__ = ["GraspResult", "StageRecord", "run_grasp"]
-
-
-@dataclass(frozen=True)
-class StageRecord:
-    """One stage: ``name``, wall time [s], ``status`` (ok / stopped / failed) and a detail."""
-
-    name: str
-    seconds: float
-    status: str
-    detail: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "stage": self.name,
-            "seconds": self.seconds,
-            "status": self.status,
-            "detail": self.detail,
-        }
-
-
-@dataclass
-class GraspResult:
-    """What one run of the pipeline did.
-
-    Attributes:
-        status: ``executed`` (the robot grasped; see ``outcome``), ``stopped`` (a stage refused;
-            the robot did not move) or ``failed`` (motion was refused or broke off mid-way).
-        reason: why it stopped or failed, or the outcome's reason.
-        target: the object asked for.
-        stages: timed stage records, in order.
-        outcome: the grasp's class and measurements (None unless executed).
-        plan: the motion plan's summary (base distance, arm joint travel, energy, ...).
-        detections: (label, identification score) per detection.
-        pose: the target's accepted pose estimate, camera frame.
-        explain: the grasp choice's explanation lines.
-        safety: joint-limit, speed-limit and table-contact counts during motion.
-        base_moves: how often the base moved.
-        frames: the run's frame tree.
-        frame: the (first) camera frame; detection_list: the detections.
-    """
-
-    status: str
-    reason: str
-    target: str
-    preset: str
-    stages: list[StageRecord] = field(default_factory=list)
-    outcome: GraspOutcome | None = None
-    plan: dict[str, Any] = field(default_factory=dict)
-    detections: list[tuple[str, float]] = field(default_factory=list)
-    pose: PoseEstimate | None = None
-    chosen_grasp: np.ndarray | None = None  # T_camera_grasp (4, 4)
-    chosen_width: float = 0.0
-    explain: list[str] = field(default_factory=list)
-    safety: dict[str, Any] = field(default_factory=dict)
-    base_moves: int = 0
-    frames: RunFrames | None = None
-    frame: RGBDFrame | None = None
-    detection_list: list[Detection] = field(default_factory=list)
-    views: dict[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def stage_seconds(self) -> dict[str, float]:
-        out: dict[str, float] = {}
-        for s in self.stages:
-            out[s.name] = out.get(s.name, 0.0) + s.seconds
-        return out
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (no arrays but the chosen grasp)."""
-        return {
-            "status": self.status,
-            "reason": self.reason,
-            "target": self.target,
-            "preset": self.preset,
-            "stages": [s.to_dict() for s in self.stages],
-            "outcome": None if self.outcome is None else self.outcome.to_dict(),
-            "plan": self.plan,
-            "detections": [list(d) for d in self.detections],
-            "pose": None
-            if self.pose is None
-            else {
-                "fitness": self.pose.fitness,
-                "rmse_m": self.pose.rmse,
-                "method": self.pose.method,
-                "seconds": self.pose.seconds,
-                "T_camera_object": np.asarray(self.pose.T_camera_object.matrix).tolist()
-                if self.pose.T_camera_object is not None
-                else None,
-            },
-            "chosen_grasp_T_camera_grasp": None
-            if self.chosen_grasp is None
-            else np.asarray(self.chosen_grasp).tolist(),
-            "chosen_width_m": self.chosen_width,
-            "explain": self.explain,
-            "safety": self.safety,
-            "base_moves": self.base_moves,
-        }
-
-
-class _Timer:
-    def __init__(self, result: GraspResult, progress: Any) -> None:
-        self.result = result
-        self.progress = progress
-
-    @contextmanager
-    def stage(self, name: str) -> Iterator[list[str]]:
-        detail: list[str] = []
-        t0 = time.perf_counter()
-        try:
-            yield detail
-        except PipelineStop as e:
-            self._add(name, t0, "stopped", str(e))
-            raise
-        except MobigraspError as e:
-            self._add(name, t0, "failed", str(e))
-            raise
-        self._add(name, t0, "ok", "; ".join(detail))
-
-    def _add(self, name: str, t0: float, status: str, detail: str) -> None:
-        rec = StageRecord(name, time.perf_counter() - t0, status, detail)
-        self.result.stages.append(rec)
-        if self.progress is not None:
-            self.progress(rec)
+__all__ = ["run_grasp"]
 
 
 def _execution_pieces(plan: MotionPlan) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -224,7 +99,7 @@ def run_grasp(
         views: render approach and held-object views into ``result.views``.
     """
     result = GraspResult("stopped", "", target, config.name)
-    timer = _Timer(result, progress)
+    timer = StageTimer(result, progress)
     env.reset_counts()
     try:
         _run(env, target, models, grasps, config, result, timer, views)
@@ -244,7 +119,7 @@ def _perceive(
     models: Mapping[str, ObjectModel],
     config: PipelineConfig,
     result: GraspResult,
-    timer: _Timer,
+    timer: StageTimer,
     frames: RunFrames,
 ) -> tuple[Detection, PoseEstimate, RGBDFrame]:
     id_cfg, pose_cfg = pose_configs(config)
@@ -285,7 +160,11 @@ def _perceive(
 
 
 def _localize(
-    env: SimEnvironment, frame: RGBDFrame, config: PipelineConfig, timer: _Timer, frames: RunFrames
+    env: SimEnvironment,
+    frame: RGBDFrame,
+    config: PipelineConfig,
+    timer: StageTimer,
+    frames: RunFrames,
 ) -> None:
     with timer.stage("localization") as d:
         pose = localize_robot(frame, config.localization, env.T_camera_base_true, env.world.dora)
@@ -304,7 +183,7 @@ def _plan(
     grasps_cam: GraspSet,
     obstacles_cam: np.ndarray,
     config: PipelineConfig,
-    timer: _Timer,
+    timer: StageTimer,
     frames: RunFrames,
     result: GraspResult,
 ) -> MotionPlan:
@@ -357,7 +236,7 @@ def _run(
     grasps: Mapping[str, GraspSet],
     config: PipelineConfig,
     result: GraspResult,
-    timer: _Timer,
+    timer: StageTimer,
     views: bool,
 ) -> None:
     frames = RunFrames(env.T_world_camera, planning_model_for(config))
@@ -441,7 +320,7 @@ def _execute(
     target: str,
     plan: MotionPlan,
     config: PipelineConfig,
-    timer: _Timer,
+    timer: StageTimer,
     result: GraspResult,
     views: bool,
 ) -> None:
