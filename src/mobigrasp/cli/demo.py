@@ -24,7 +24,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "demo",
         help="the simulated DORA grasps an object, end to end",
-        description=__doc__.splitlines()[0],
+        description=" ".join(__doc__.split("\n\n")[0].split()),
     )
     p.add_argument("--object", default="bottle", help="object to grasp (default: bottle)")
     p.add_argument("--seed", type=int, default=0, help="scene seed: object placement, noise")
@@ -44,6 +44,11 @@ def register(subparsers: Any) -> None:
         "--mode",
         default="1280x720",
         help="ZED2 camera mode: 2208x1242, 1920x1080, 1280x720 (default), 672x376",
+    )
+    p.add_argument(
+        "--explain",
+        action="store_true",
+        help="print why the chosen grasp won and why the best rejected ones lost",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -132,6 +137,10 @@ def run(args: argparse.Namespace) -> int:
                 f"{p['arm_joint_travel_rad']:.2f} rad, energy {p['energy_J']:.0f} J, motion "
                 f"{p['duration_s']:.1f} s",
             )
+        if args.explain:
+            _say(args, "grasp choice:")
+            for line in result.explain or ["(no grasp choice was made)"]:
+                _say(args, f"  {line}")
         s = result.safety
         _say(
             args,
