@@ -11,9 +11,9 @@ target, the largest segment, from a fresh HD720 frame (nothing cached) to its st
 in the camera frame (``segment(limit=1)`` + cloud + ``default`` pose + ``grasps_in_camera``),
 beside two baselines timed in the same run on the same frames: ``target_before`` (the settings
 before the latency work: every segment refined, the free-space check on every coarse
-hypothesis, all 4 ICP starts, a fixed Tukey kernel) and ``target_thesis`` (the thesis' pose recipe). Localisation (tags
--> base pose) is not on the path to camera-frame grasps; it is timed alone and added in the
-``*_with_localize`` lines.
+hypothesis, all 4 ICP starts, a fixed Tukey kernel) and ``target_thesis`` (the thesis' pose
+recipe). Localisation (tags -> base pose) is not on the path to camera-frame grasps; it is
+timed alone and added in the ``*_with_localize`` lines.
 
 Prints one JSON line per measurement and writes bench/results/perception_latency.json.
 Usage: ``.venv/bin/python bench/perception_latency.py [--quick] [--repeats 3]``.

@@ -137,3 +137,38 @@ def test_thesis_on_the_real_frame_is_close(
     est = estimate_pose(cracker, pts, config=pose_preset("thesis"))
     _, _, d = score_pose(cracker, pts, est.T_camera_object.matrix, 0.01)
     assert np.median(d) < 0.006  # the thesis' recipe: about 3.5 mm here
+
+
+def test_min_depth_on_a_crop_equals_the_whole_image() -> None:
+    from mobigrasp.perception.pose_scoring import _min_depth, _min_depth_at
+
+    rng = np.random.default_rng(3)
+    depth = rng.uniform(0.5, 2.0, (480, 640)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.2] = np.nan
+    v = rng.integers(0, 480, 500)
+    u = rng.integers(0, 640, 500)
+    v[:3], u[:3] = (0, 479, 5), (0, 639, 638)  # image corners and edges
+    for r in (2, 5, 8):
+        crop = _min_depth_at(RGBDFrame(np.zeros((480, 640, 3), np.uint8), depth, INTR), r, v, u)
+        full = _min_depth(RGBDFrame(np.zeros((480, 640, 3), np.uint8), depth, INTR), r)[v, u]
+        assert np.array_equal(np.isnan(crop), np.isnan(full))
+        assert np.allclose(crop[~np.isnan(crop)], full[~np.isnan(full)])
+
+
+def test_early_exit_and_noise_scaled_kernel_keep_the_pose(cracker: ObjectModel) -> None:
+    """The latency settings (early exit, noise-scaled Tukey kernel, pruned free-space check)
+    find the same pose as the exhaustive ones on a rendered view."""
+    frame, seg, pts, T_true = _view(cracker, 2.0, 5, noise=0.004)
+    fast = estimate_pose(cracker, pts, plane=seg.plane, frame=frame)
+    full = estimate_pose(
+        cracker,
+        pts,
+        plane=seg.plane,
+        frame=frame,
+        config=pose_preset(
+            "default", violation_candidates=720, early_exit_fitness=2.0, tukey_sigmas=0.0
+        ),
+    )
+    assert fast.accepted and full.accepted
+    assert add_s(cracker, fast.T_camera_object.matrix, T_true) < 0.005
+    assert add_s(cracker, fast.T_camera_object.matrix, full.T_camera_object.matrix) < 0.005

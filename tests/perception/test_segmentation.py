@@ -149,3 +149,14 @@ def test_overlay_draws_masks() -> None:
     seg = Segment(np.zeros((480, 640), bool), 1.0)
     img = draw_overlay(frame, [*TabletopSegmenter().segment(frame), seg])
     assert img.shape == (480, 640, 3) and not np.array_equal(img, frame.rgb)
+
+
+def test_limit_refines_only_the_largest_segments() -> None:
+    frame, *_ = _synthetic(noise=0.002)
+    seg = TabletopSegmenter()
+    every = seg.segment(frame)
+    one = seg.segment(frame, limit=1)
+    assert len(one) == 1 and len(seg.segment(frame, limit=5)) == len(every)
+    assert np.array_equal(one[0].mask, every[0].mask)  # the same mask as without the limit
+    with pytest.raises(PerceptionError, match="limit"):
+        seg.segment(frame, limit=0)

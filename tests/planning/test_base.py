@@ -299,3 +299,56 @@ def test_arm_segments_split_the_trajectory_for_execution(model, world_table) -> 
     assert reach.duration + after.duration == pytest.approx(plan.arm.duration)
     with pytest.raises(PlanningError, match="no arm piece"):
         plan.arm_segment("dance")
+
+
+def test_a_transfer_that_collides_is_refused_and_the_next_branch_or_grasp_is_tried(model) -> None:
+    from planning_scene import grasp_frame
+
+    from mobigrasp.planning import (
+        ArmMotionConfig,
+        Scene,
+        check_configurations,
+        choose_grasp,
+        plan_transfer,
+    )
+
+    table = Box.table((1.05, 0.0), (0.8, 1.2), TABLE_TOP, frame="base")
+    scene = Scene(table=table)
+    G = grasp_frame(
+        np.array([0.0, 0.0, -1.0]),
+        np.array([0.0, 1.0, 0.0]),
+        np.array([0.75, 0.35, TABLE_TOP + 0.04]),
+    )
+    q0 = model.kin.ik_closest(model.flange_targets(G, 0.16)[0], Q_READY)
+    g = box_grasps(np.array([0.8, -0.3, TABLE_TOP + 0.075]), 0.15)
+    choice = choose_grasp(g, model, q0, scene, width_current=0.16)
+    path = choice.path
+    args = (model, q0, 0.16, path.q_pregrasp, path.T_base_pregrasp, path.width_open, scene)
+    # the direct move sweeps the hand through the table: without via points there is no transfer
+    with pytest.raises(PlanningError, match="collides"):
+        plan_transfer(*args, ArmMotionConfig(via_heights=()))
+    pieces = plan_transfer(*args, ArmMotionConfig())
+    assert [n for n, _ in pieces] == ["retract", "to_via", "to_pregrasp"]
+    for name, piece in pieces:
+        w = 0.16 if name == "retract" else path.width_open  # the hand opens after retracting
+        ok, why = check_configurations(model, piece.q, w, scene)
+        assert ok.all(), (name, why)
+    # a refused branch: grasp choice goes on to the next branch or grasp, and says why
+    refused: list[int] = []
+
+    def accept(p) -> str:
+        if not refused:
+            refused.append(1)
+            return "refused by the test"
+        return ""
+
+    other = choose_grasp(g, model, q0, scene, width_current=0.16, accept_path=accept)
+    assert refused
+    same = other.index == choice.index
+    assert not same or np.abs(other.path.q_pregrasp - path.q_pregrasp).max() > 1e-6
+    if not same:
+        rec = {r.index: r for r in other.records}[choice.index]
+        assert "refused by the test" in rec.reason
+    # nothing accepted: a PlanningError that names the reason
+    with pytest.raises(PlanningError, match="nothing goes"):
+        choose_grasp(g, model, q0, scene, width_current=0.16, accept_path=lambda p: "nothing goes")

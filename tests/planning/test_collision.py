@@ -26,8 +26,8 @@ def test_hand_boxes_leave_the_closing_region_free(model) -> None:
     g = model.gripper
     # points between the pads (the object) are in no box; points in the fingers are
     between = G[:3, 3] + np.outer(np.linspace(-w / 2 + 1e-3, w / 2 - 1e-3, 9), G[:3, 1])
-    for b in range(3):
-        assert not _inside(between, c[0, b], R[0, b], h[0, b]).any()
+    for b in range(c.shape[1]):  # fingers, body, brackets, links
+        assert not _inside(between, c[0, b], R[0, b], h[0, b]).any(), b
     finger = G[:3, 3] + (w / 2 + g.finger_thickness / 2) * G[:3, 1]
     assert _inside(finger, c[0, 0], R[0, 0], h[0, 0])
     # the palm box ends at the flange: tcp_depth(w) behind the grasp centre
@@ -65,7 +65,10 @@ def test_hand_over_table_rules(model, table) -> None:
     ok, why = check_hand_poses(model, _side_grasp([0.8, 0.0, top + 0.05]), 0.06, scene)
     assert ok[0], why
     ok, why = check_hand_poses(model, _side_grasp([0.8, 0.0, top + 0.01]), 0.06, scene)
-    assert not ok[0] and "below the table top" in why[0]
+    assert not ok[0] and "hit the table" in why[0]  # the fingers are 3 cm tall
+    # just beyond the table's edge, a little below its top: still refused
+    ok, why = check_hand_poses(model, _side_grasp([0.8, 0.67, top + 0.01]), 0.06, scene)
+    assert not ok[0] and "below the table top" in why[0], why
     # beside the table, below its top, clear of it: allowed
     ok, why = check_hand_poses(model, _side_grasp([0.8, 1.0, top - 0.2]), 0.06, scene)
     assert ok[0], why
@@ -117,3 +120,68 @@ def test_scene_moves_between_frames(table) -> None:
     back = moved.moved(_inv(T), "base")
     np.testing.assert_allclose(back.table.T_frame_box, table.T_frame_box, atol=1e-12)
     np.testing.assert_allclose(back.obstacles, [[1.0, 0.0, 0.8]], atol=1e-12)
+
+
+def _top_down(centre) -> np.ndarray:
+    return grasp_frame(np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]), np.asarray(centre))
+
+
+def test_top_down_fingertips_may_go_down_to_the_clearance(model, table) -> None:
+    """A flat box (3 cm high) grasped from above below its mid-height: the fingertips (pad
+    middle + pad_length / 2) decide, exactly, against table top + clearance."""
+    scene = Scene(table=table)
+    top, half_pad = table.top_z, model.gripper.pad_length / 2
+    clearance = 0.003
+    for tip, ok_expected, word in (
+        (0.004, True, ""),
+        (clearance + 1e-4, True, ""),
+        (clearance - 1e-4, False, "below the table top"),
+        (0.001, False, "below the table top"),
+        (-0.001, False, "hit the table"),
+    ):
+        G = _top_down([0.8, 0.0, top + tip + half_pad])
+        for w in (0.03, 0.055, 0.11):
+            ok, why = check_hand_poses(model, G, w, scene)
+            assert ok[0] == ok_expected, (tip, w, why)
+            assert word in why[0]
+    # tilted 30 degrees about the closing axis, the finger's lower corner decides
+    a = np.deg2rad(30.0)
+    app = np.array([np.sin(a), 0.0, -np.cos(a)])
+    G = grasp_frame(app, np.array([0.0, 1.0, 0.0]), np.array([0.8, 0.0, 0.0]))
+    c, R, h = hand_boxes(model, G, 0.05)
+    corners = c[0, :2, None] + np.einsum("bij,kj->bki", R[0, :2], _signs() * h[0, 0])
+    low = corners[..., 2].min()
+    for dz, ok_expected in ((clearance + 1e-4, True), (clearance - 1e-4, False)):
+        G2 = G.copy()
+        G2[2, 3] = top + dz - low
+        ok, why = check_hand_poses(model, G2, 0.05, scene)
+        assert ok[0] == ok_expected, (dz, why)
+
+
+def _signs() -> np.ndarray:
+    return np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
+
+
+def test_segment_box_distance_is_exact() -> None:
+    """Against dense sampling of random segments, and 0 for segments through the box."""
+    from scipy.spatial.transform import Rotation
+
+    from mobigrasp.planning.collision import segment_box_distance
+
+    rng = np.random.default_rng(11)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.random(random_state=3).as_matrix()
+    T[:3, 3] = [0.2, -0.1, 0.5]
+    box = Box(T, np.array([0.3, 0.2, 0.1]), "base")
+    p0 = rng.uniform(-1.0, 1.0, (400, 3)) + T[:3, 3]
+    p1 = rng.uniform(-1.0, 1.0, (400, 3)) + T[:3, 3]
+    d = segment_box_distance(p0, p1, box)
+    t = np.linspace(0.0, 1.0, 4001)
+    dense = box.distance(p0[:, None] + t[:, None] * (p1 - p0)[:, None]).min(axis=1)
+    assert np.all(d <= dense + 1e-12)  # never more than a sampled point's distance
+    step = np.linalg.norm(p1 - p0, axis=1) / 4000
+    assert np.all(dense - d <= step / 2 + 1e-12)  # and the samples come within half a step
+    through = segment_box_distance(T[:3, 3] - T[:3, 0], T[:3, 3] + T[:3, 0], box)
+    assert through == 0.0
+    # a degenerate segment is the point distance
+    np.testing.assert_allclose(segment_box_distance(p0, p0, box), box.distance(p0), atol=1e-12)

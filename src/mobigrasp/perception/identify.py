@@ -23,7 +23,6 @@ from mobigrasp.perception.pose import (
     PoseConfig,
     PoseEstimate,
     estimate_pose,
-    free_space_violation,
     score_pose,
 )
 from mobigrasp.perception.pose_scoring import _model_data
@@ -37,11 +36,13 @@ UNKNOWN = "unknown"
 @dataclass(frozen=True)
 class IdentifyConfig:
     """``size_tolerance``: relative slack of the size cue; ``min_size_score``: gate before
-    registration; ``max_candidates``: at most this many models registered per segment."""
+    registration; ``max_candidates``: at most this many models registered per segment, best
+    size cues first (the size cue alone cannot rank a small view among larger models: a
+    partial view may be smaller than its object)."""
 
     size_tolerance: float = field(default=0.2, metadata=bounds(0.01, 5.0))
     min_size_score: float = field(default=0.05, metadata=bounds(0.0, 1.0))
-    max_candidates: int = field(default=4, metadata=bounds(1, 1000))
+    max_candidates: int = field(default=8, metadata=bounds(1, 1000))
 
 
 @dataclass(frozen=True)
@@ -149,7 +150,12 @@ def identify(
     }
     ranked = sorted(models, key=lambda m: -sizes[m.name])
     scores = {m.name: 0.0 for m in models}
-    reasons = {m.name: f"size cue {sizes[m.name]:.2f} below {cfg.min_size_score}" for m in models}
+    reasons = {
+        m.name: f"size cue {sizes[m.name]:.2f} below {cfg.min_size_score}"
+        if sizes[m.name] < cfg.min_size_score
+        else f"size cue {sizes[m.name]:.2f} ranks below the {cfg.max_candidates} best"
+        for m in models
+    }
     best: tuple[float, PoseEstimate] | None = None
     check = p if len(p) <= 2000 else p[np.random.default_rng(pcfg.seed).choice(len(p), 2000)]
     for m in ranked[: cfg.max_candidates]:
@@ -161,14 +167,14 @@ def identify(
             continue
         scores[m.name] = float(sizes[m.name] * est.fitness)
         # accepted candidates compete on the mean truncated residual of the whole view (noise
-        # averages out over the points, a wrong shape does not) plus free-space violation
+        # averages out over the points, a wrong shape does not). The free-space check is a gate
+        # of the pose (passed here), not a cue of the shape: a right model in a pose a few
+        # degrees off hides some table, a wrong one fits the view worse everywhere.
         T = est.T_camera_object.matrix
         _, _, d = score_pose(m, check, T, pcfg.inlier_distance)
         cost = float(np.minimum(d, pcfg.search_truncation).mean())
-        if frame is not None:
-            viol = free_space_violation(m, T, frame, pcfg.free_space_margin, pcfg.depth_noise_coeff)
-            cost += pcfg.search_truncation * viol
         cost *= 2.0 - sizes[m.name]  # a poor size fit counts against the candidate
+        reasons[m.name] += f", cost {1000 * cost:.2f} mm"
         if best is None or cost < best[0]:
             best = (cost, est)
     if best is None:

@@ -31,13 +31,17 @@ class PoseConfig:
     search_points: int = field(default=300, metadata=bounds(10, 100000))
     search_truncation: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
     search_resolution: float = field(default=0.003, metadata=bounds(1e-4, 0.1))
+    # the free-space check of the coarse search for this many hypotheses per resting pose
     violation_candidates: int = field(default=6, metadata=bounds(1, 720))
     refine_candidates: int = field(default=4, metadata=bounds(1, 100))
-    icp_points: int = field(default=500, metadata=bounds(10, 10**6))
+    yaw_alternates: int = field(default=1, metadata=bounds(0, 1))  # 1: a second yaw per pose
+    icp_points: int = field(default=800, metadata=bounds(10, 10**6))
     icp_distance: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
     icp_iterations: int = field(default=15, metadata=bounds(1, 1000))
     tukey_k: float = field(default=0.01, metadata=bounds(1e-5, 1.0))
+    # Tukey kernel >= tukey_sigmas x stereo noise at the view's median depth (0: fixed tukey_k)
     tukey_sigmas: float = field(default=2.0, metadata=bounds(0.0, 100.0))
+    # stop the ICP starts at one with this fitness and <= 2 % free-space violation (> 1: never)
     early_exit_fitness: float = field(default=0.98, metadata=bounds(0.0, 2.0))
     # acceptance (both presets)
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))

@@ -94,6 +94,28 @@ def _best_per_group(
     return np.sort(order[rank < m])
 
 
+def _starts(cost: NDArray[np.float64], groups: NDArray[np.int64], cfg: PoseConfig) -> list[int]:
+    """ICP starts, best first: the best hypothesis of each of the two best resting poses,
+    then in each of them the best one at least 60 deg of yaw away from it (a box seen from one
+    side fits its 180-deg turn almost as well), then the best of the other resting poses."""
+    order = np.argsort(cost)
+    _, first = np.unique(groups[order], return_index=True)
+    heads = [int(i) for i in order[np.sort(first)] if np.isfinite(cost[i])]
+    alts = []
+    for h in heads[:2]:
+        members = np.flatnonzero(groups == groups[h])  # consecutive yaw steps of one pose
+        steps = len(members)
+        if steps < 6 or cfg.yaw_alternates == 0:
+            continue
+        gap = np.abs(members - h)
+        far = members[np.minimum(gap, steps - gap) >= steps / 6]
+        far = far[np.isfinite(cost[far])]
+        if len(far):
+            alts.append(int(far[np.argmin(cost[far])]))
+    out = heads[:2] + alts + heads[2:]
+    return out[: cfg.refine_candidates]
+
+
 def _estimate_default(
     data: _ModelData,
     pts: NDArray[np.float64],
@@ -119,15 +141,12 @@ def _estimate_default(
         # only for the best few of each resting pose by distance: a violation only adds cost,
         # and the refinement starts from each resting pose's best
         keep = _best_per_group(cost, groups, cfg.violation_candidates)
-        viol = _violations(
+        coarse_viol = _violations(
             sub_p, sub_n, hyps[keep], frame, cfg.free_space_margin, cfg.depth_noise_coeff
         )
         cost = np.full_like(cost, np.inf)
-        cost[keep] = dist_cost[keep] + cfg.search_truncation * viol
-    # refine the best hypothesis of each resting pose (diverse starts), best resting poses first
-    order = np.argsort(cost)
-    _, first = np.unique(groups[order], return_index=True)
-    best = order[np.sort(first)][: cfg.refine_candidates]
+        cost[keep] = dist_cost[keep] + cfg.search_truncation * coarse_viol
+    best = _starts(cost, groups, cfg)
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
     check = _subsample(pts, 2 * cfg.icp_points, rng)
     sigma = noise_sigma(check[:, 2], cfg.depth_noise_coeff)

@@ -3,6 +3,7 @@ through: distance of the view to the posed model, and free-space violation."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -151,11 +152,39 @@ def _min_depth(frame: RGBDFrame, radius: int) -> NDArray[np.float32]:
         import cv2
 
         d = np.where(frame.valid, frame.depth, np.inf).astype(np.float32)
-        k = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
         out = cv2.erode(d, k)
         out[~np.isfinite(out)] = np.nan
         frame._cache[key] = out
     return out  # type: ignore[return-value]
+
+
+def _min_depth_at(
+    frame: RGBDFrame, radius: int, v: NDArray[np.int64], u: NDArray[np.int64]
+) -> NDArray[np.float32]:
+    """:func:`_min_depth` at pixels (v, u) (inside the image), computed only on their bounding
+    box padded by ``radius`` (the same values: the filter reaches ``radius`` px), unless the
+    frame already holds the whole image's."""
+    full = frame._cache.get(f"min_depth{radius}")
+    if full is not None:
+        return full[v, u]  # type: ignore[index]
+    if len(v) == 0:
+        return np.zeros(0, np.float32)
+    import cv2
+
+    H, W = frame.shape
+    v0, v1 = max(int(v.min()) - radius, 0), min(int(v.max()) + radius + 1, H)
+    u0, u1 = max(int(u.min()) - radius, 0), min(int(u.max()) + radius + 1, W)
+    d = np.where(frame.valid[v0:v1, u0:u1], frame.depth[v0:v1, u0:u1], np.inf)
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+    out: NDArray[np.float32] = np.asarray(cv2.erode(d.astype(np.float32), k), np.float32)
+    near = out[v - v0, u - u0]
+    near[~np.isfinite(near)] = np.nan
+    return near
+
+
+#: the lateral search radius [px] is at least this and at most ``_MAX_RADIUS``
+_MIN_RADIUS, _MAX_RADIUS = 2, 8
 
 
 def _violations(
@@ -166,25 +195,41 @@ def _violations(
     margin: float,
     coeff: float = 0.0037,
 ) -> NDArray[np.float64]:
-    """(K,) free-space violation of object-frame surface points (M, 3) under poses (K, 4, 4)."""
+    """(K,) free-space violation of object-frame surface points (M, 3) under poses (K, 4, 4).
+
+    A camera-facing model point violates when the nearest depth the frame sees within
+    ``margin`` [m] of it sideways (the radius in pixels at its depth, 2-8 px) lies more than
+    ``margin`` plus 3 sigma of stereo noise behind it. Each point counts with its projected
+    area (the cosine between its normal and the view ray), so the share is one of the image
+    area the model would cover: faces seen at a grazing angle, a few pixels wide and the first
+    to lose their depth at the silhouette, cannot reject a pose that is a pixel off.
+    """
     K = frame.intrinsics
     pc = points @ np.swapaxes(T[:, :3, :3], 1, 2) + T[:, None, :3, 3]  # (K, M, 3)
     nc = normals @ np.swapaxes(T[:, :3, :3], 1, 2)
     z = pc[..., 2]
-    vis = (np.einsum("kmi,kmi->km", nc, -pc) > 0) & (z > 1e-3)
+    cos = np.einsum("kmi,kmi->km", nc, -pc) / np.maximum(np.linalg.norm(pc, axis=-1), 1e-9)
+    vis = (cos > 0) & (z > 1e-3)
     zs = np.where(vis, z, 1.0)
     u = np.round(K.fx * pc[..., 0] / zs + K.cx).astype(np.int64)
     v = np.round(K.fy * pc[..., 1] / zs + K.cy).astype(np.int64)
     inside = vis & (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
-    near = _min_depth(frame, 2)
+    # one radius per pose, from the median depth of its visible points
+    with warnings.catch_warnings():  # poses without a visible point: all-NaN rows
+        warnings.simplefilter("ignore", RuntimeWarning)
+        z_med = np.nan_to_num(np.nanmedian(np.where(inside, z, np.nan), axis=1), nan=1.0)
+    radius = np.clip(np.ceil(K.fx * margin / z_med), _MIN_RADIUS, _MAX_RADIUS).astype(int)
     z_obs = np.full(z.shape, np.nan, np.float32)
-    z_obs[inside] = near[v[inside], u[inside]]
+    for r in np.unique(radius):
+        sel = inside & (radius == r)[:, None]
+        z_obs[sel] = _min_depth_at(frame, int(r), v[sel], u[sel])
     ok = np.isfinite(z_obs)
     # stereo depth noise grows with z^2: allow 3 sigma of it on top
     tol = margin + 3.0 * noise_sigma(z, coeff)
     with np.errstate(invalid="ignore"):
         bad = ok & (z_obs > z + tol)
-    return bad.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
+    w = np.where(ok, np.maximum(cos, 0.0), 0.0)
+    return (w * bad).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-12)
 
 
 def free_space_violation(
@@ -194,10 +239,10 @@ def free_space_violation(
     margin: float,
     noise_coeff: float = 0.0037,
 ) -> float:
-    """Share of the posed model's camera-facing surface points behind which the frame sees
-    something farther away (by more than ``margin`` [m] plus 3 sigma of stereo noise): the
-    model would hide a surface that is seen, so the pose (or the identity) is wrong. Pixels
-    without depth are not counted."""
+    """Share of the posed model's camera-facing surface (by projected area) behind which the
+    frame sees something farther away (by more than ``margin`` [m] plus 3 sigma of stereo
+    noise, nothing nearer within ``margin`` sideways): the model would hide a surface that is
+    seen, so the pose (or the identity) is wrong. Pixels without depth are not counted."""
     data = _model_data(model)
     T = np.asarray(T_camera_object, dtype=float).reshape(1, 4, 4)
     return float(_violations(data.points, data.normals, T, frame, margin, noise_coeff)[0])

@@ -4,6 +4,7 @@ from mobigrasp.planning.arm_motion import (
     ArmMotionConfig,
     arm_motion_energy,
     arm_trajectory,
+    plan_transfer,
     transfer_to_pregrasp,
 )
 from mobigrasp.planning.base_path import BasePath, BaseSegment, plan_base_path, rect_overlap
@@ -29,6 +30,7 @@ from mobigrasp.planning.collision import (
     check_hand_poses,
     hand_boxes,
     robot_body_box,
+    segment_box_distance,
 )
 from mobigrasp.planning.energy import EnergyModel, arm_energy, base_energy, gravity_torques
 from mobigrasp.planning.grasp_choice import (
@@ -82,10 +84,12 @@ __all__ = [
     "plan_base_path",
     "plan_grasp_path",
     "plan_motion",
+    "plan_transfer",
     "pose_error",
     "pregrasp_pose",
     "rect_overlap",
     "robot_body_box",
+    "segment_box_distance",
     "time_joint_move",
     "time_path",
     "track_poses",

@@ -2,8 +2,10 @@
 
 The transfer is a direct joint move when that is collision-free; otherwise the hand goes
 straight up from where it is, across at that height to above the pre-grasp, and straight down
-(the heights in ``ArmMotionConfig.via_heights``). The grasp's own segments (approach, lift,
-retreat) come from :func:`mobigrasp.planning.cartesian.plan_grasp_path`; everything is timed by
+(the heights in ``ArmMotionConfig.via_heights``); when none of these is collision-free,
+:func:`plan_transfer` raises PlanningError (grasp choice then tries the next IK branch or
+grasp). The grasp's own segments (approach, lift, retreat) come from
+:func:`mobigrasp.planning.cartesian.plan_grasp_path`; everything is timed by
 :mod:`mobigrasp.planning.timing` and concatenated into one trajectory with named pieces.
 """
 
@@ -23,7 +25,13 @@ from mobigrasp.planning.grasp_choice import GraspChoice
 from mobigrasp.planning.model import PlanningModel
 from mobigrasp.planning.timing import JointTrajectory, concatenate, time_joint_move, time_path
 
-__all__ = ["ArmMotionConfig", "arm_motion_energy", "arm_trajectory", "transfer_to_pregrasp"]
+__all__ = [
+    "ArmMotionConfig",
+    "arm_motion_energy",
+    "arm_trajectory",
+    "plan_transfer",
+    "transfer_to_pregrasp",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -45,34 +53,42 @@ class ArmMotionConfig:
     collision: CollisionConfig = field(default_factory=CollisionConfig)
 
 
-def transfer_to_pregrasp(
+def plan_transfer(
     model: PlanningModel,
-    choice: GraspChoice,
     q0: FloatArray,
     w0: float,
+    q_pre: FloatArray,
+    T_base_pregrasp: FloatArray,
+    width_open: float,
     scene: Scene,
     cfg: ArmMotionConfig,
-) -> tuple[list[tuple[str, JointTrajectory]], list[str]]:
-    """The arm's move to the pre-grasp: a direct joint move when it is collision-free, else
-    straight up from the current hand pose, a joint move to a point above the pre-grasp, and
-    straight down to the pre-grasp (0.15 m, then 0.30 m high). The hand keeps its current
-    opening ``w0`` while retracting and opens to the approach width for the rest.
+) -> list[tuple[str, JointTrajectory]]:
+    """The arm's move from ``q0`` (6,) [rad] (hand open ``w0`` [m]) to the pre-grasp joints
+    ``q_pre`` (6,) [rad] (grasp frame ``T_base_pregrasp`` (4, 4) [m], hand open ``width_open``).
+
+    A direct joint move when it is collision-free, else straight up from the current hand pose,
+    a joint move to a point above the pre-grasp and straight down to it (``cfg.via_heights``,
+    lowest first). The hand keeps ``w0`` while retracting and opens to ``width_open`` for the
+    rest. Every sample of every piece is collision-checked.
 
     Returns:
-        the named timed pieces, and notes (why the direct move was kept although it collides).
+        the named timed pieces (``to_pregrasp``, or ``retract``, ``to_via``, ``to_pregrasp``).
+
+    Raises:
+        PlanningError: neither the direct move nor any via point is collision-free; the message
+            says what the direct move hits.
     """
-    kin, w = model.kin, choice.width_open
+    kin, w = model.kin, float(width_open)
 
     def clear(q: FloatArray, width: float = w) -> str:
         ok, why = check_configurations(model, q, width, scene, cfg.collision)
         return "" if ok.all() else why[int(np.argmin(ok))]
 
-    q_pre = choice.path.q_pregrasp
     direct = time_joint_move(kin, q0, q_pre, dt=cfg.dt)
     why = clear(direct.q)
     if not why:
-        return [("to_pregrasp", direct)], []
-    G_pre = choice.path.T_base_pregrasp
+        return [("to_pregrasp", direct)]
+    G_pre = np.asarray(T_base_pregrasp, dtype=float)
     G_now = model.grasp_frames(q0, w0)
     ccfg = cfg.cartesian
     for h in cfg.via_heights:
@@ -102,11 +118,34 @@ def transfer_to_pregrasp(
                 ("retract", time_path(kin, up, dt=cfg.dt)),
                 ("to_via", move),
                 ("to_pregrasp", time_path(kin, down, dt=cfg.dt)),
-            ], []
-    return [("to_pregrasp", direct)], [
+            ]
+    heights = ", ".join(f"{h:.2f}" for h in cfg.via_heights)
+    raise PlanningError(
         f"the joint move to the pre-grasp collides ({why}) and no via point above the "
-        "pre-grasp helped; plan the transfer before executing"
-    ]
+        f"pre-grasp ({heights} m) is collision-free"
+    )
+
+
+def transfer_to_pregrasp(
+    model: PlanningModel,
+    choice: GraspChoice,
+    q0: FloatArray,
+    w0: float,
+    scene: Scene,
+    cfg: ArmMotionConfig,
+) -> list[tuple[str, JointTrajectory]]:
+    """:func:`plan_transfer` to a chosen grasp's pre-grasp (raises PlanningError when none of
+    the transfers is collision-free)."""
+    return plan_transfer(
+        model,
+        q0,
+        w0,
+        choice.path.q_pregrasp,
+        choice.path.T_base_pregrasp,
+        choice.width_open,
+        scene,
+        cfg,
+    )
 
 
 def arm_trajectory(
@@ -116,13 +155,25 @@ def arm_trajectory(
     w0: float,
     scene: Scene,
     cfg: ArmMotionConfig,
-) -> tuple[JointTrajectory, dict[str, int], list[str]]:
+    transfer: list[tuple[str, JointTrajectory]] | None = None,
+) -> tuple[JointTrajectory, dict[str, int]]:
     """The whole arm motion for a chosen grasp, timed: transfer, approach, lift, retreat.
 
+    Args:
+        transfer: the pieces of an already planned transfer (:func:`plan_transfer`), else it
+            is planned here.
+
     Returns:
-        the trajectory, where each named piece starts in it (sample index), and notes.
+        the trajectory, and where each named piece starts in it (sample index).
+
+    Raises:
+        PlanningError: no collision-free transfer to the pre-grasp.
     """
-    pieces, notes = transfer_to_pregrasp(model, choice, q0, w0, scene, cfg)
+    pieces = (
+        transfer
+        if transfer is not None
+        else transfer_to_pregrasp(model, choice, q0, w0, scene, cfg)
+    )
     parts = dict(pieces)
     for name, seg in choice.path.segments.items():
         parts[name] = time_path(model.kin, seg, dt=cfg.dt)
@@ -130,7 +181,7 @@ def arm_trajectory(
     for name, p in parts.items():
         starts[name] = k  # concatenate() drops each later part's first (joining) sample
         k += len(p.times) - 1
-    return concatenate(list(parts.values())), starts, notes
+    return concatenate(list(parts.values())), starts
 
 
 def arm_motion_energy(

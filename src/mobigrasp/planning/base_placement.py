@@ -22,8 +22,14 @@ from mobigrasp.config import bounds
 from mobigrasp.errors import PlanningError
 from mobigrasp.geometry import RigidTransform
 from mobigrasp.grasping.grasp_set import GraspSet
-from mobigrasp.planning.arm_motion import ArmMotionConfig, arm_motion_energy, arm_trajectory
+from mobigrasp.planning.arm_motion import (
+    ArmMotionConfig,
+    arm_motion_energy,
+    arm_trajectory,
+    plan_transfer,
+)
 from mobigrasp.planning.base_path import BasePath, _Checker, plan_base_path
+from mobigrasp.planning.cartesian import GraspPath
 from mobigrasp.planning.collision import Box, Scene, check_configurations
 from mobigrasp.planning.energy import EnergyModel, base_energy
 from mobigrasp.planning.grasp_choice import GraspChoice, GraspChoiceConfig, choose_grasp
@@ -80,7 +86,9 @@ class MotionPlan:
         energy_base, energy_arm: [J] estimates (model in :mod:`mobigrasp.planning.energy`).
         duration: [s] base motion then arm motion.
         cost: the total ranking cost.
-        notes: anything the plan's user should know (e.g. an unchecked transfer move).
+        notes: anything the plan's user should know. Every piece of ``arm`` is
+            collision-checked: a grasp without a collision-free transfer to its pre-grasp is
+            never chosen (its next IK branch, the next grasp or base pose is tried instead).
     """
 
     base_start: tuple[float, float, float]
@@ -330,13 +338,44 @@ def plan_motion(
     tc, tyaw, th = _table_frame(table)
     w0 = model.gripper.max_width if width_current is None else float(width_current)
 
+    arm_cfg = ArmMotionConfig(
+        dt=cfg.dt, cartesian=cfg.grasp.cartesian, collision=cfg.grasp.collision
+    )
+    transfers: dict[int, list[tuple[str, JointTrajectory]]] = {}  # id(GraspPath) -> pieces
+
     def attempt(pose: FloatArray, est: float) -> tuple[GraspChoice, Scene]:
         T_wb = RigidTransform(planar_pose_matrix(*pose), "world", "base")
         scene = world.moved(T_wb.inverse().matrix, "base")
         g = grasps_world.transformed(T_wb.inverse())
-        return choose_grasp(
-            g, model, q0, scene, width_current=width_current, config=cfg.grasp, base_distance=est
-        ), scene
+
+        def reachable(path: GraspPath) -> str:
+            """Empty when the arm has a collision-free transfer to the path's pre-grasp."""
+            try:
+                transfers[id(path)] = plan_transfer(
+                    model,
+                    q0,
+                    w0,
+                    path.q_pregrasp,
+                    path.T_base_pregrasp,
+                    path.width_open,
+                    scene,
+                    arm_cfg,
+                )
+            except PlanningError as e:
+                return f"transfer to the pre-grasp: {e}"
+            return ""
+
+        choice = choose_grasp(
+            g,
+            model,
+            q0,
+            scene,
+            width_current=width_current,
+            config=cfg.grasp,
+            base_distance=est,
+            accept_path=reachable,
+        )
+        return choice, scene
 
     best: tuple[float, FloatArray, GraspChoice, Scene, BasePath] | None = None
     errors: list[str] = []
@@ -404,10 +443,9 @@ def plan_motion(
                 + " | ".join(errors)
             ) from None
     total, goal, choice, scene, path = best
-    arm_cfg = ArmMotionConfig(
-        dt=cfg.dt, cartesian=cfg.grasp.cartesian, collision=cfg.grasp.collision
+    arm, starts = arm_trajectory(
+        model, choice, q0, w0, scene, arm_cfg, transfer=transfers.get(id(choice.path))
     )
-    arm, starts, notes = arm_trajectory(model, choice, q0, w0, scene, arm_cfg)
     mass = model.base.mass + float(np.sum(model.kin.link_masses)) + cfg.energy.gripper_mass
     return MotionPlan(
         base_start=(float(start[0]), float(start[1]), float(start[2])),
@@ -423,5 +461,4 @@ def plan_motion(
         energy_arm=arm_motion_energy(model, arm, starts, cfg.energy),
         duration=path.duration + arm.duration,
         cost=float(total),
-        notes=tuple(notes),
     )

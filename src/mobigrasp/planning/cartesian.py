@@ -202,6 +202,7 @@ def plan_grasp_path(
     config: CartesianConfig | None = None,
     *,
     validate: Callable[[FloatArray, float, str], str] | None = None,
+    accept: Callable[[GraspPath], str] | None = None,
 ) -> GraspPath:
     """Pre-grasp -> grasp -> lift -> retreat for one grasp, joints continuous from a pre-grasp.
 
@@ -215,6 +216,9 @@ def plan_grasp_path(
         q_seed: (6,) [rad] the joints the pre-grasp should be nearest (the current ones).
         validate: optional check ``(q (K, 6), width, segment name) -> reason or ""`` (for
             example a collision check) run on every segment.
+        accept: optional last check of a whole candidate path ``(path) -> reason or ""``
+            (for example that the arm can get to its pre-grasp); a refused branch lets the
+            next one be tried.
 
     Raises:
         PlanningError: no branch gives a valid path; the message holds each branch's reason.
@@ -262,7 +266,12 @@ def plan_grasp_path(
         if why:
             reasons.append(why)
             continue
-        return GraspPath(approach, lift, retreat, float(width_open), pre, G)
+        path = GraspPath(approach, lift, retreat, float(width_open), pre, G)
+        why = accept(path) if accept is not None else ""
+        if why:
+            reasons.append(why)
+            continue
+        return path
     uniq = list(dict.fromkeys(reasons))
     raise PlanningError(
         f"no IK branch of {len(starts)} gives a valid straight-line path: " + "; ".join(uniq[:3])

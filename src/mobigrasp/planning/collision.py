@@ -2,18 +2,20 @@
 
 Geometry, all in the mobile base frame (``base``):
 
-- the hand: three oriented boxes from the gripper's geometry at the commanded width (two finger
-  boxes from the palm plane to the fingertip pads, and the palm/body box from the flange to the
-  palm plane, see :func:`hand_boxes`);
+- the hand: seven oriented boxes from the gripper's geometry at the commanded width (two finger
+  boxes from the palm plane to the fingertip pads, the palm/body box from the flange to the
+  palm plane, and the RG6's brackets and parallelogram links, see :func:`hand_boxes`);
 - the arm: capsules along the DH frame origins of links 2..6 with the spec's radii (the DH chain
   folds the UR's shoulder and elbow offsets into d4, so the capsules follow the chain, a
   simplification documented in docs/planning.md);
 - the scene: the table as a box, the other objects as point clouds, the floor (z = 0) and the
   robot's own base body (a box over the footprint up to the top plate).
 
-Rules: no point of the hand (a 3 x 3 x 3 lattice on each box) below the table top plus a
-clearance while over the table's footprint (grown by a margin): the hand never dips below the
-table top there, which also keeps it out of the table; no cloud point
+Rules: no part of a hand box below the table top plus a small clearance (3 mm) while over the
+table's footprint grown by a margin (exact separating-axis tests of the boxes against the table
+grown upwards by the clearance, and against that slab): a fingertip may go down to the
+clearance, nothing lower; no arm capsule closer to the table box than its radius plus ``margin``
+(exact segment-to-box distance); no cloud point
 inside a hand box or arm capsule (grown by ``margin``), no capsule inside the table box, the floor
 or the robot's base body.
 """
@@ -39,6 +41,7 @@ __all__ = [
     "check_hand_poses",
     "hand_boxes",
     "robot_body_box",
+    "segment_box_distance",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -157,14 +160,17 @@ class CollisionConfig:
     """Clearances [m].
 
     Attributes:
-        margin: grows hand boxes and arm capsules against clouds, floor and robot body.
-        table_clearance: how far above the table top the hand must stay while over it.
+        margin: grows hand boxes and arm capsules against clouds, floor and robot body, and
+            the arm's capsules against the table.
+        table_clearance: how far above the table top every part of the hand (its boxes, exactly)
+            must stay while over the table; a fingertip may go as low as this.
         table_xy_margin: how far beyond the table's edges "over the table" reaches.
-        samples_per_capsule: points per arm capsule checked against table, floor and body.
+        samples_per_capsule: points per arm capsule checked against floor and body (the table
+            check is exact, :func:`segment_box_distance`).
     """
 
     margin: float = field(default=0.005, metadata=bounds(0.0, 0.1))
-    table_clearance: float = field(default=0.005, metadata=bounds(0.0, 0.1))
+    table_clearance: float = field(default=0.003, metadata=bounds(0.0, 0.1))
     table_xy_margin: float = field(default=0.03, metadata=bounds(0.0, 0.5))
     samples_per_capsule: int = field(default=8, metadata=bounds(2, 64))
 
@@ -177,18 +183,39 @@ def robot_body_box(model: PlanningModel) -> Box:
     return Box(T, np.array([b.length / 2.0, b.width / 2.0, b.top_height / 2.0]), "base")
 
 
+# The RG6's linkage as built in the simulation (sim/rg6.py, after the RG6's drawings): the
+# driver link pivots in the palm plane, ``_RG6_INSET`` outside the pad's inner face, and ends at
+# the fingertip bracket; the follower link runs parallel, offset by ``_RG6_FOLLOWER_OFFSET`` at
+# ``_RG6_FOLLOWER_DIRECTION`` from the approach axis; both are rods of ``_RG6_LINK_RADIUS``.
+_RG6_INSET = 0.030  # [m]
+_RG6_FOLLOWER_OFFSET = 0.012  # [m]
+_RG6_FOLLOWER_DIRECTION = np.deg2rad(124.0)
+_RG6_LINK_RADIUS = 0.004  # [m]
+_RG6_BRACKET_HALF = 0.004  # [m] half thickness of the bracket along the approach
+#: box index -> part: fingers (pad to palm), palm/body, brackets, linkages (each +y, -y)
+HAND_PARTS = ("finger", "finger", "body", "bracket", "bracket", "linkage", "linkage")
+_FINGERS = [k for k, part in enumerate(HAND_PARTS) if part != "body"]
+
+
 def hand_boxes(
     model: PlanningModel, T_base_grasp: ArrayLike, width: ArrayLike
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The hand as three oriented boxes per grasp: finger +y, finger -y, palm/body.
+    """The hand as seven oriented boxes per grasp (parts in :data:`HAND_PARTS`).
+
+    0, 1: the fingers (+y, -y): pad thickness, from the palm plane to ``pad_length / 2``
+    beyond the grasp centre (the fingertips); 2: the palm/body from the flange to the palm plane;
+    3, 4: the brackets joining each pad's back to the links; 5, 6: each finger's two parallel
+    links (the parallelogram at the finger angle of ``width``). For a rigid hand
+    (``link_length == 0``) boxes 3 to 6 repeat the fingers. Together they cover every colliding
+    geom of the simulated RG6 (tests/planning/test_sim_geometry.py).
 
     Args:
         T_base_grasp: (N, 4, 4) [m] grasp frames.
         width: (N,) or scalar commanded opening [m].
 
     Returns:
-        centres (N, 3, 3) [m], rotations (N, 3, 3, 3) (box axes as columns), half extents
-        (N, 3, 3) [m].
+        centres (N, 7, 3) [m], rotations (N, 7, 3, 3) (box axes as columns), half extents
+        (N, 7, 3) [m].
     """
     g = model.gripper
     G = np.asarray(T_base_grasp, dtype=float).reshape(-1, 4, 4)
@@ -196,11 +223,13 @@ def hand_boxes(
     w = np.broadcast_to(np.asarray(width, dtype=float).reshape(-1), (n,))
     fd = g.finger_depth(w)
     x_tip = g.pad_length / 2.0
-    local_c = np.zeros((n, 3, 3))
-    half = np.zeros((n, 3, 3))
+    local_c = np.zeros((n, 7, 3))
+    local_R = np.broadcast_to(np.eye(3), (n, 7, 3, 3)).copy()
+    half = np.zeros((n, 7, 3))
+    zeros = np.zeros(n)
     for k, side in enumerate((1.0, -1.0)):
         local_c[:, k] = np.stack(
-            [(x_tip - fd) / 2.0, side * (w / 2.0 + g.finger_thickness / 2.0), np.zeros(n)], axis=1
+            [(x_tip - fd) / 2.0, side * (w / 2.0 + g.finger_thickness / 2.0), zeros], axis=1
         )
         half[:, k] = np.stack(
             [
@@ -211,11 +240,39 @@ def hand_boxes(
             axis=1,
         )
     px, py, pz = g.palm_size
-    local_c[:, 2] = np.stack([-fd - px / 2.0, np.zeros(n), np.zeros(n)], axis=1)
+    local_c[:, 2] = np.stack([-fd - px / 2.0, zeros, zeros], axis=1)
     half[:, 2] = np.array([px / 2.0, py / 2.0, pz / 2.0])
+    if g.link_length > 0.0:
+        t, r, L = g.finger_thickness, _RG6_LINK_RADIUS, g.link_length
+        theta = np.asarray(g.finger_angle(w), dtype=float)
+        fa = _RG6_FOLLOWER_OFFSET * np.cos(_RG6_FOLLOWER_DIRECTION)  # along the approach
+        fc = _RG6_FOLLOWER_OFFSET * np.sin(_RG6_FOLLOWER_DIRECTION)  # outwards
+        for k, side in enumerate((1.0, -1.0)):
+            local_c[:, 3 + k] = np.stack(
+                [zeros, side * (w / 2.0 + (t + _RG6_INSET) / 2.0), zeros], axis=1
+            )
+            half[:, 3 + k] = [_RG6_BRACKET_HALF, (_RG6_INSET - t) / 2.0, g.finger_height / 2.0]
+            # links from the pivot (palm plane) along u; the follower offset o from the driver
+            u = np.stack([np.cos(theta), side * np.sin(theta), zeros], axis=1)
+            v = np.stack([-side * np.sin(theta), np.cos(theta), zeros], axis=1)
+            a = fa * u[:, 0] + side * fc * u[:, 1]
+            b = fa * v[:, 0] + side * fc * v[:, 1]
+            lo_u, hi_u = np.minimum(a, 0.0) - r, L + np.maximum(a, 0.0) + r
+            lo_v, hi_v = np.minimum(b, 0.0) - r, np.maximum(b, 0.0) + r
+            pivot = np.stack(
+                [-fd, np.full(n, side * (g.width_offset / 2.0 + _RG6_INSET)), zeros], 1
+            )
+            local_c[:, 5 + k] = (
+                pivot + u * ((lo_u + hi_u) / 2.0)[:, None] + v * ((lo_v + hi_v) / 2.0)[:, None]
+            )
+            local_R[:, 5 + k] = np.stack([u, v, np.broadcast_to([0.0, 0.0, 1.0], (n, 3))], axis=2)
+            half[:, 5 + k] = np.stack([(hi_u - lo_u) / 2.0, (hi_v - lo_v) / 2.0, np.full(n, r)], 1)
+    else:
+        local_c[:, 3:5] = local_c[:, 5:7] = local_c[:, 0:2]
+        half[:, 3:5] = half[:, 5:7] = half[:, 0:2]
     R = G[:, :3, :3]
     centres = np.einsum("nij,nkj->nki", R, local_c) + G[:, None, :3, 3]
-    rots = np.broadcast_to(R[:, None], (n, 3, 3, 3))
+    rots = np.einsum("nij,nkjl->nkil", R, local_R)
     return centres, rots, half
 
 
@@ -248,10 +305,44 @@ def _boxes_overlap_box(
     return ~separated
 
 
-def _box_lattice(c: FloatArray, R: FloatArray, h: FloatArray) -> FloatArray:
-    g = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij")).reshape(3, -1).T
-    local = g[None] * h[:, None, :]  # (B, 27, 3)
-    return np.einsum("bij,bkj->bki", R, local) + c[:, None, :]
+def _grown(box: Box, xy: float, top: float) -> Box:
+    """``box`` grown by ``xy`` [m] on its four sides (box x, y) and by ``top`` [m] upwards."""
+    T = box.T_frame_box.copy()
+    T[:3, 3] += T[:3, 2] * (top / 2.0)
+    return Box(T, box.half_extents + np.array([xy, xy, top / 2.0]), box.frame)
+
+
+def segment_box_distance(p0: ArrayLike, p1: ArrayLike, box: Box) -> FloatArray:
+    """Exact distance [m] from segments ``p0 -> p1`` (..., 3) [m] to ``box`` (0 when touching).
+
+    The squared distance to a box along a segment, ``f(t) = sum_i max(|x_i(t)| - h_i, 0)^2``
+    with ``x(t)`` the point in box coordinates, is convex and piecewise quadratic in t. Its
+    minimum over [0, 1] is at an end, at a breakpoint (``x_i = +-h_i``) or at the stationary
+    point of the quadratic of one of the 27 (inactive, +face, -face per axis) pieces; all
+    those candidates are evaluated and the smallest value is the exact minimum.
+    """
+    a = np.asarray(p0, dtype=float)
+    b = np.asarray(p1, dtype=float)
+    R, c, h = box.T_frame_box[:3, :3], box.T_frame_box[:3, 3], box.half_extents
+    x0 = (a - c) @ R  # (..., 3)
+    dx = (b - a) @ R
+    safe = np.where(np.abs(dx) > 1e-15, dx, 1.0)
+    brk = np.concatenate([(h - x0) / safe, (-h - x0) / safe], axis=-1)  # (..., 6)
+    brk = np.where(np.concatenate([np.abs(dx) > 1e-15] * 2, axis=-1), brk, 0.0)
+    # stationary points of every piece: axes i active on face s_i in {0, +1, -1}
+    signs = np.array(np.meshgrid([0, 1, -1], [0, 1, -1], [0, 1, -1], indexing="ij"))
+    signs = signs.reshape(3, -1).T[1:]  # (26, 3); the all-inactive piece is constant
+    act = signs != 0
+    off = x0[..., None, :] - signs * h  # (..., 26, 3)
+    num = -np.sum(np.where(act, off * dx[..., None, :], 0.0), axis=-1)
+    den = np.sum(np.where(act, dx[..., None, :] ** 2, 0.0), axis=-1)
+    stat = num / np.where(den > 1e-30, den, 1.0)
+    ends = np.zeros((*x0.shape[:-1], 2))
+    ends[..., 1] = 1.0
+    t = np.clip(np.concatenate([ends, brk, stat], axis=-1), 0.0, 1.0)  # (..., 34)
+    x = x0[..., None, :] + t[..., None] * dx[..., None, :]
+    excess = np.maximum(np.abs(x) - h, 0.0)
+    return np.sqrt(np.min(np.sum(excess**2, axis=-1), axis=-1))
 
 
 def _points_in_boxes(
@@ -308,19 +399,20 @@ def check_hand_poses(
     )
     zmin = corners[..., 2].min(axis=1)
     if scene.table is not None:
-        # a 3 x 3 x 3 lattice on each box: below the top while over the (grown) footprint
-        lat = _box_lattice(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(
-            n, -1, 3
-        )
+        # exact separating-axis tests of the boxes: against the table (a collision), then
+        # against the table grown sideways by the xy margin and upwards by the clearance
+        cf, Rf, hf = c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)
         tb = scene.table
-        local = (lat - tb.T_frame_box[:3, 3]) @ tb.T_frame_box[:3, :3]
-        over = np.all(np.abs(local[..., :2]) <= tb.half_extents[:2] + cfg.table_xy_margin, axis=-1)
-        low = lat[..., 2] < tb.top_z + cfg.table_clearance
-        _flag(reasons, np.any(over & low, axis=1), "the hand would go below the table top")
-        hits = _boxes_overlap_box(
-            c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3), tb, cfg.margin
-        ).reshape(n, 3)
-        _flag(reasons, hits.any(axis=1), "the hand would hit the table")
+        hits = _boxes_overlap_box(cf, Rf, hf, tb, 0.0)
+        _flag(reasons, hits.reshape(n, -1).any(axis=1), "the hand would hit the table")
+        low = _boxes_overlap_box(
+            cf, Rf, hf, _grown(tb, cfg.table_xy_margin, cfg.table_clearance), 0.0
+        )
+        _flag(
+            reasons,
+            low.reshape(n, -1).any(axis=1),
+            f"the hand would go below the table top + {cfg.table_clearance * 1e3:.0f} mm",
+        )
     _flag(reasons, zmin < scene.floor_z + cfg.margin, "the hand would hit the floor")
     body = scene.robot_body if scene.robot_body is not None else robot_body_box(model)
     inside = np.any(body.distance(corners) <= cfg.margin, axis=1) | np.any(
@@ -335,8 +427,8 @@ def check_hand_poses(
             R.reshape(-1, 3, 3),
             h.reshape(-1, 3),
             cfg.margin,
-        ).reshape(n, 3)
-        _flag(reasons, hit[:, :2].any(axis=1), "a finger would hit another object")
+        ).reshape(n, len(HAND_PARTS))
+        _flag(reasons, hit[:, _FINGERS].any(axis=1), "a finger would hit another object")
         _flag(reasons, hit[:, 2], "the gripper body would hit another object")
     return np.array([r == "" for r in reasons], dtype=bool), reasons
 
@@ -374,9 +466,10 @@ def check_configurations(
     samples = p0[..., None, :] + t[:, None] * (p1 - p0)[..., None, :]  # (N, 5, S, 3)
     rr = radii[None, :, None]
     if scene.table is not None:
+        d_table = segment_box_distance(p0, p1, scene.table)  # (N, 5), exact
         _flag(
             reasons,
-            np.any(scene.table.distance(samples) < rr + cfg.margin, axis=(1, 2)),
+            np.any(d_table < radii + cfg.margin, axis=1),
             "the arm would hit the table",
         )
     _flag(

@@ -19,6 +19,7 @@ thesis took the closest grasp unchecked; checking is the only difference under `
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -151,6 +152,7 @@ def choose_grasp(
     width_current: float | None = None,
     config: GraspChoiceConfig | None = None,
     base_distance: float = 0.0,
+    accept_path: Callable[[GraspPath], str] | None = None,
 ) -> GraspChoice:
     """Choose one grasp of ``grasps`` (frame ``base``) for the arm at ``q_current`` (6,) [rad].
 
@@ -160,6 +162,9 @@ def choose_grasp(
             the gripper's largest opening.
         base_distance: base travel [m] already needed to get here (base placement), costed
             with ``w_base``.
+        accept_path: optional last check of each candidate's path (IK branch), ``(path) ->
+            reason or ""``, e.g. that the arm has a collision-free transfer to its pre-grasp;
+            a refused branch lets the next branch, then the next grasp, be tried.
 
     Raises:
         PlanningError: no grasp passes every check; the message lists the best rejected ones
@@ -272,7 +277,14 @@ def choose_grasp(
         w_closed = float(np.clip(grasps.widths[i], g.min_width, g.max_width))
         try:
             path = plan_grasp_path(
-                model, G[i], float(w_open[i]), w_closed, q0, cfg.cartesian, validate=validate
+                model,
+                G[i],
+                float(w_open[i]),
+                w_closed,
+                q0,
+                cfg.cartesian,
+                validate=validate,
+                accept=accept_path,
             )
         except PlanningError as e:
             reasons[i], stage[i] = str(e), "path"
