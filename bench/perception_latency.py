@@ -10,8 +10,8 @@ with identification. The online case (target: 33 ms median, one camera frame at 
 target, the largest segment, from a fresh HD720 frame (nothing cached) to its stored grasps
 in the camera frame (``segment(limit=1)`` + cloud + ``default`` pose + ``grasps_in_camera``),
 beside two baselines timed in the same run on the same frames: ``target_before`` (the settings
-before the latency work: every segment refined, the free-space check on every coarse
-hypothesis, all 4 ICP starts, a fixed Tukey kernel) and ``target_thesis`` (the thesis' pose
+before this round: every segment refined, a fixed Tukey kernel, 500 ICP points, no second
+yaw per resting pose) and ``target_thesis`` (the thesis' pose
 recipe). Localisation (tags -> base pose) is not on the path to camera-frame grasps; it is
 timed alone and added in the ``*_with_localize`` lines.
 
@@ -44,10 +44,10 @@ from mobigrasp.robot.specs import DoraSpec
 from perception_common import Recorder, sim_scenes, stats
 
 CPU: dict[str, list[float]] = {}
-# the default preset and segmentation as they were before the latency work: every segment
-# refined at full resolution, the free-space check on every coarse hypothesis, all 4 ICP
-# starts (no early exit), a fixed 10 mm Tukey kernel
-BEFORE = pose_preset("default", violation_candidates=720, early_exit_fitness=2.0, tukey_sigmas=0.0)
+# the default preset and segmentation as they were before this round: every segment refined
+# at full resolution, a fixed 10 mm Tukey kernel, ICP on 500 points from the best hypothesis of
+# each of the 4 best resting poses (no second yaw per pose)
+BEFORE = pose_preset("default", tukey_sigmas=0.0, icp_points=500, yaw_alternates=0)
 
 
 def fresh(frame: Any) -> None:

@@ -30,8 +30,6 @@ from mobigrasp.perception import (
 KNOWN = {
     ("carton", "upright", 1): "the default recipe refines only the best yaw of each resting pose "
     "and keeps the carton 96 deg off (ADD-S 11 mm): pose_recipes needs diverse yaw starts",
-    ("medicine_box", "stable", 4): "a medicine box on its end is taken for the sugar box "
-    "standing: the size cue and fitness of a larger model do not refuse a smaller view",
 }
 CASES = [
     pytest.param(
@@ -48,8 +46,12 @@ CASES = [
 ]
 
 
-def _sim_view(model: ObjectModel, resting: str, seed: int) -> tuple[RGBDFrame, np.ndarray]:
-    """The cropped frame of ``model`` alone on the table and its true T_camera_object."""
+def _sim_view(
+    model: ObjectModel, resting: str, seed: int
+) -> tuple[RGBDFrame, RGBDFrame, np.ndarray]:
+    """The frame of ``model`` alone on the table, cropped to the table (for segmentation) and
+    whole (for the free-space check: the floor seen past the table's edge is free space), and
+    its true T_camera_object."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     from mobigrasp.pipeline.stages import crop_workspace
     from mobigrasp.planning.collision import Box
@@ -69,7 +71,7 @@ def _sim_view(model: ObjectModel, resting: str, seed: int) -> tuple[RGBDFrame, n
     frame = frame_from_sim(f.rgb, f.depth, f.intrinsics.K, frame="camera")
     t = scene.table
     table = Box.table(t.center, t.size, t.height, frame="world")
-    return crop_workspace(frame, T_cw.renamed("camera", "world"), table), T_co
+    return crop_workspace(frame, T_cw.renamed("camera", "world"), table), frame, T_co
 
 
 def _add_s(model: ObjectModel, T_est: np.ndarray, T_true: np.ndarray) -> float:
@@ -87,16 +89,16 @@ def test_thesis_object_identified_and_pose_accepted(
     name: str, resting: str, seed: int, candidates: list[ObjectModel]
 ) -> None:
     model = next(m for m in candidates if m.name == name)
-    frame, T_true = _sim_view(model, resting, seed)
+    frame, full, T_true = _sim_view(model, resting, seed)
     cfg = pose_preset("default")
     # the correct pose is not rejected by the free-space check
-    viol = free_space_violation(model, T_true, frame, cfg.free_space_margin, cfg.depth_noise_coeff)
+    viol = free_space_violation(model, T_true, full, cfg.free_space_margin, cfg.depth_noise_coeff)
     assert viol <= cfg.max_free_space_violation / 2, f"true pose hides {100 * viol:.0f} %"
     segs = TabletopSegmenter(TabletopConfig(min_area=150)).segment(frame)
     assert segs, "the object was not segmented"
     seg = segs[0]
     pts = object_cloud(frame, seg.mask)
-    ident = identify(pts, candidates, plane=seg.plane, pose_config=cfg, frame=frame)
+    ident = identify(pts, candidates, plane=seg.plane, pose_config=cfg, frame=full)
     assert ident.label == name, ident.reasons
     assert ident.estimate is not None and ident.estimate.accepted
     assert ident.estimate.T_camera_object is not None
@@ -107,7 +109,7 @@ def test_thesis_object_identified_and_pose_accepted(
 def test_free_space_rejects_a_displaced_pose(candidates: list[ObjectModel]) -> None:
     """The check still refuses a pose 4 cm sideways or 8 cm nearer (it would hide the table)."""
     model = next(m for m in candidates if m.name == "carton")
-    frame, T_true = _sim_view(model, "upright", 1)
+    _, frame, T_true = _sim_view(model, "upright", 1)
     cfg = pose_preset("default")
     ok = free_space_violation(model, T_true, frame, cfg.free_space_margin, cfg.depth_noise_coeff)
     for shift in ([0.04, 0.0, 0.0], [0.0, 0.0, -0.08]):  # sideways, towards the camera

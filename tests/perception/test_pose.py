@@ -155,18 +155,19 @@ def test_min_depth_on_a_crop_equals_the_whole_image() -> None:
         assert np.allclose(crop[~np.isnan(crop)], full[~np.isnan(full)])
 
 
-def test_early_exit_and_noise_scaled_kernel_keep_the_pose(cracker: ObjectModel) -> None:
-    """The latency settings (early exit, noise-scaled Tukey kernel, pruned free-space check)
-    find the same pose as the exhaustive ones on a rendered view."""
+def test_fast_options_and_fixed_kernel_keep_the_pose(cracker: ObjectModel) -> None:
+    """The optional shortcuts (early exit, free-space check pruned to the best hypotheses per
+    resting pose) and the earlier fixed Tukey kernel find the default's pose on a rendered
+    view."""
     frame, seg, pts, T_true = _view(cracker, 2.0, 5, noise=0.004)
-    fast = estimate_pose(cracker, pts, plane=seg.plane, frame=frame)
-    full = estimate_pose(
+    full = estimate_pose(cracker, pts, plane=seg.plane, frame=frame)
+    fast = estimate_pose(
         cracker,
         pts,
         plane=seg.plane,
         frame=frame,
         config=pose_preset(
-            "default", violation_candidates=720, early_exit_fitness=2.0, tukey_sigmas=0.0
+            "default", violation_candidates=6, early_exit_fitness=0.98, tukey_sigmas=0.0
         ),
     )
     assert fast.accepted and full.accepted

@@ -125,7 +125,12 @@ def test_explain_and_frame_checks(model, scene, grasps) -> None:
     choice = choose_grasp(grasps, model, Q_READY, scene)
     lines = explain_lines(choice.records, top=3)
     assert lines[0].startswith("CHOSEN") and f"#{choice.index}" in lines[0]
-    assert len(lines) == 4 and all("rejected" in ln for ln in lines[1:])
+    assert all("rejected" in ln for ln in lines[1:])
+    ranked_below = [ln for ln in lines[1:] if "[unchecked]" in ln]
+    failed = [ln for ln in lines[1:] if "[unchecked]" not in ln]
+    assert len(ranked_below) <= 2 and len(failed) <= 3
+    # the failed ones say which check refused them
+    assert all("ranked below" not in ln for ln in failed)
     as_dicts = [r.to_dict() for r in choice.records]
     assert sum(d["accepted"] for d in as_dicts) == 1
     with pytest.raises(PlanningError, match="frame 'base'"):

@@ -9,8 +9,8 @@
   the plane and the hypothesis is scored by the truncated distance of the view to the model
   (all hypotheses in one vectorised pass); the best few (two resting poses, two yaws each,
   then the other resting poses) are refined by point-to-plane ICP with a Tukey kernel scaled
-  to the stereo noise at the view's depth, registering the partial view into the model, and
-  the refinement stops at the first start that converges well. Symmetric objects skip the
+  to the stereo noise at the view's depth, registering the partial view into the model.
+  Symmetric objects skip the
   yaw search about their axis. Without a plane, the hypotheses are the 24 axis permutations
   of the principal axes.
 

@@ -32,7 +32,8 @@ class PoseConfig:
     search_truncation: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
     search_resolution: float = field(default=0.003, metadata=bounds(1e-4, 0.1))
     # the free-space check of the coarse search for this many hypotheses per resting pose
-    violation_candidates: int = field(default=6, metadata=bounds(1, 720))
+    # (720: all; fewer is faster but picked wrong poses of the YCB cracker box)
+    violation_candidates: int = field(default=720, metadata=bounds(1, 720))
     refine_candidates: int = field(default=4, metadata=bounds(1, 100))
     yaw_alternates: int = field(default=1, metadata=bounds(0, 1))  # 1: a second yaw per pose
     icp_points: int = field(default=800, metadata=bounds(10, 10**6))
@@ -41,8 +42,9 @@ class PoseConfig:
     tukey_k: float = field(default=0.01, metadata=bounds(1e-5, 1.0))
     # Tukey kernel >= tukey_sigmas x stereo noise at the view's median depth (0: fixed tukey_k)
     tukey_sigmas: float = field(default=2.0, metadata=bounds(0.0, 100.0))
-    # stop the ICP starts at one with this fitness and <= 2 % free-space violation (> 1: never)
-    early_exit_fitness: float = field(default=0.98, metadata=bounds(0.0, 2.0))
+    # stop the ICP starts at one with this fitness and <= 2 % free-space violation (> 1: never,
+    # the default: at 1.5-2 m the fitness gate is ~30 mm wide and accepts 5-6 mm poses)
+    early_exit_fitness: float = field(default=2.0, metadata=bounds(0.0, 2.0))
     # acceptance (both presets)
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))
     min_fitness: float = field(default=0.8, metadata=bounds(0.0, 1.0))

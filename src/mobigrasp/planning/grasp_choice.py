@@ -333,9 +333,13 @@ def _no_grasp_message(records: list[GraspRecord], n: int) -> str:
 
 
 def explain_lines(records: tuple[GraspRecord, ...] | list[GraspRecord], top: int = 5) -> list[str]:
-    """Human-readable lines: the chosen grasp and the ``top`` best rejected ones, with terms."""
+    """Human-readable lines: the chosen grasp, the best grasps ranked below it, and the ``top``
+    cheapest grasps rejected by a check (reach, collision, table, stroke), with cost terms."""
+    chosen = [r for r in records if r.accepted]
+    ranked_below = [r for r in records if not r.accepted and r.stage == "unchecked"]
+    failed = [r for r in records if not r.accepted and r.stage != "unchecked"]
     lines = []
-    for r in [r for r in records if r.accepted] + [r for r in records if not r.accepted][:top]:
+    for r in chosen + ranked_below[: min(2, top)] + failed[:top]:
         t = r.terms
         terms = (
             f"base {t['base']:.2f} + arm {t['arm']:.2f} + quality {t['quality']:.2f} + "
