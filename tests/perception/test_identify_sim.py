@@ -27,21 +27,26 @@ from mobigrasp.perception import (
 )
 
 # (object, resting, seed): standing in several placements, lying in stable poses
+# Known miss, kept visible: the carton seen nearly edge-on ends about 90 deg off in yaw (ADD-S
+# 11 mm) although the second ICP start is now symmetry-aware (trials 2002 and 2003 are fixed).
 KNOWN = {
-    ("carton", "upright", 1): "the default recipe refines only the best yaw of each resting pose "
-    "and keeps the carton 96 deg off (ADD-S 11 mm): pose_recipes needs diverse yaw starts",
+    ("carton", "upright", 1): "carton about 90 deg off in yaw (ADD-S 11 mm)",
 }
 CASES = [
     pytest.param(
         name,
         resting,
         seed,
-        marks=[pytest.mark.xfail(reason=KNOWN[(name, resting, seed)], strict=False)]
+        marks=[pytest.mark.xfail(reason=KNOWN[(name, resting, seed)], strict=True)]
         if (name, resting, seed) in KNOWN
         else [],
     )
     for name in ("bottle", "box", "carton", "medicine_box")
-    for resting, seeds in (("upright", (1, 2, 3)), ("stable", (4, 5)))
+    for resting, seeds in (
+        ("upright", (1, 2, 3)),
+        ("stable", (4, 5)),
+        ("trial", (2001, 2002, 2003)),
+    )
     for seed in seeds
 ]
 
@@ -57,12 +62,19 @@ def _sim_view(
     from mobigrasp.planning.collision import Box
     from mobigrasp.sim import SceneConfig, SimWorld
 
+    placements = None
+    if resting == "trial":  # upright where the thesis experiment puts it (seeded like a trial)
+        placements = {model.name: _trial_placement(model, seed, SceneConfig().table)}
     scene = SceneConfig(
-        seed=seed, objects=(model.name,), resting=resting, robot=False, settle_time=0.5
+        seed=seed,
+        objects=(model.name,),
+        resting="stable" if resting == "stable" else "upright",
+        robot=False,
+        settle_time=0.5,
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        with SimWorld(scene, [model]) as world:
+        with SimWorld(scene, [model], placements=placements) as world:
             f = world.render()
             T_cw = world.T_world_camera.inverse()
             T_co = (T_cw @ world.T_world_object(model.name)).matrix
@@ -72,6 +84,23 @@ def _sim_view(
     t = scene.table
     table = Box.table(t.center, t.size, t.height, frame="world")
     return crop_workspace(frame, T_cw.renamed("camera", "world"), table), frame, T_co
+
+
+def _trial_placement(model: ObjectModel, seed: int, table: object) -> np.ndarray:
+    """T_world_object (4, 4): upright, position uniform in the experiment's table region,
+    heading uniform (:class:`~mobigrasp.pipeline.experiment.ExperimentConfig`)."""
+    from mobigrasp.pipeline.experiment import ExperimentConfig
+
+    x0, x1, y0, y1 = ExperimentConfig().region
+    rng = np.random.default_rng(seed)
+    x, y, yaw = rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-np.pi, np.pi)
+    v = np.asarray(model.vertices)
+    centre = 0.5 * (v[:, :2].min(axis=0) + v[:, :2].max(axis=0))
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    T[:2, 3] = np.array([table.center[0] + x, table.center[1] + y]) - T[:2, :2] @ centre  # type: ignore[attr-defined]
+    T[2, 3] = table.height - float(v[:, 2].min()) + 0.001  # type: ignore[attr-defined]
+    return T
 
 
 def _add_s(model: ObjectModel, T_est: np.ndarray, T_true: np.ndarray) -> float:

@@ -2,8 +2,12 @@
 
 Two cues, cheap first: the size of the view against each model's resting poses (height above
 the support plane and footprint: a partial view is never much larger than the object, and
-its height above the table is the object's), then the fitness of the registered model for the
-candidates that pass the size gate. The best accepted registration names the segment; when no
+its height above the table is the object's), then registration of the candidates that pass
+the size gate. A candidate counts only when its pose is accepted (fitness, RMSE and the
+free-space check of :func:`~mobigrasp.perception.pose.estimate_pose`); the accepted ones
+compete on the shape: the mean truncated distance of the view, smoothed over neighbouring
+pixels so that the stereo noise (5-8 mm at 1.3-1.5 m) does not drown the difference between a
+cylinder's arc and a box's face, to the posed model, weighted by the size cue. When no
 candidate's pose is accepted the segment is ``unknown``.
 """
 
@@ -68,6 +72,24 @@ def _extent2(p: NDArray[np.float64], robust: bool = False) -> NDArray[np.float64
     if robust:
         return np.sort((np.percentile(e, 90, axis=0) - np.percentile(e, 10, axis=0)) / 0.8)[::-1]
     return np.sort(np.percentile(e, 98, axis=0) - np.percentile(e, 2, axis=0))[::-1]
+
+
+def _smoothed(p: NDArray[np.float64], n: int, seed: int, k: int = 16) -> NDArray[np.float64]:
+    """At most ``n`` view points (n, 3) [m] (camera frame), each the mean of its ``k``
+    nearest neighbours in the image (by viewing direction, not in 3-D, where the noise along
+    the ray would choose the neighbours): the per-pixel stereo noise drops by about sqrt(k)
+    while the shape, a few millimetres across, stays; a cylinder's arc and a box's face then
+    differ by much more than the noise left."""
+    from scipy.spatial import cKDTree
+
+    q = p if len(p) <= n else p[np.random.default_rng(seed).choice(len(p), n, replace=False)]
+    if len(p) < k:
+        return q
+    z = np.maximum(p[:, 2], 1e-6)
+    ray = p[:, :2] / z[:, None]
+    _, idx = cKDTree(ray).query(q[:, :2] / np.maximum(q[:, 2:], 1e-6), k=k)
+    z_s = np.median(z[idx], axis=1)
+    return np.column_stack([ray[idx].mean(axis=1) * z_s[:, None], z_s])
 
 
 def size_score(
@@ -157,7 +179,7 @@ def identify(
         for m in models
     }
     best: tuple[float, PoseEstimate] | None = None
-    check = p if len(p) <= 2000 else p[np.random.default_rng(pcfg.seed).choice(len(p), 2000)]
+    check = _smoothed(p, 2000, pcfg.seed)
     for m in ranked[: cfg.max_candidates]:
         if sizes[m.name] < cfg.min_size_score:
             continue
@@ -166,10 +188,10 @@ def identify(
         if not est.accepted or est.T_camera_object is None:
             continue
         scores[m.name] = float(sizes[m.name] * est.fitness)
-        # accepted candidates compete on the mean truncated residual of the whole view (noise
-        # averages out over the points, a wrong shape does not). The free-space check is a gate
-        # of the pose (passed here), not a cue of the shape: a right model in a pose a few
-        # degrees off hides some table, a wrong one fits the view worse everywhere.
+        # accepted candidates compete on the mean truncated residual of the smoothed view
+        # (noise averages out over neighbouring pixels, a wrong shape does not). The free-space
+        # check is a gate of the pose (passed here), not a cue of the shape: a right model in a
+        # pose a few degrees off hides some table, a wrong one fits the view worse everywhere.
         T = est.T_camera_object.matrix
         _, _, d = score_pose(m, check, T, pcfg.inlier_distance)
         cost = float(np.minimum(d, pcfg.search_truncation).mean())

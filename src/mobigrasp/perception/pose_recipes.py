@@ -94,10 +94,21 @@ def _best_per_group(
     return np.sort(order[rank < m])
 
 
-def _starts(cost: NDArray[np.float64], groups: NDArray[np.int64], cfg: PoseConfig) -> list[int]:
+def _starts(
+    cost: NDArray[np.float64],
+    groups: NDArray[np.int64],
+    cfg: PoseConfig,
+    rotations: NDArray[np.float64] | None = None,
+    symmetry: NDArray[np.float64] | None = None,
+) -> list[int]:
     """ICP starts, best first: the best hypothesis of each of the two best resting poses,
-    then in each of them the best one at least 60 deg of yaw away from it (a box seen from one
-    side fits its 180-deg turn almost as well), then the best of the other resting poses."""
+    then in each of them the best one at least 60 deg away from it (a box seen from one side
+    fits its 180-deg turn almost as well), then the best of the other resting poses.
+
+    With ``rotations`` (N, 3, 3) of the hypotheses and the model's ``symmetry`` group (K, 3, 3),
+    "60 deg away" is measured modulo the symmetry, so a carton's alternative start is not its
+    best start turned by its own 180-deg symmetry (the same wrong basin).
+    """
     order = np.argsort(cost)
     _, first = np.unique(groups[order], return_index=True)
     heads = [int(i) for i in order[np.sort(first)] if np.isfinite(cost[i])]
@@ -107,8 +118,14 @@ def _starts(cost: NDArray[np.float64], groups: NDArray[np.int64], cfg: PoseConfi
         steps = len(members)
         if steps < 6 or cfg.yaw_alternates == 0:
             continue
-        gap = np.abs(members - h)
-        far = members[np.minimum(gap, steps - gap) >= steps / 6]
+        if rotations is not None and symmetry is not None:
+            rel = np.einsum("ji,mjk->mik", rotations[h], rotations[members])  # R_h^T R_m
+            trace = np.einsum("mik,ski->ms", rel, symmetry).max(axis=1)
+            angle = np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
+            far = members[angle >= np.pi / 3 - 1e-9]
+        else:
+            gap = np.abs(members - h)
+            far = members[np.minimum(gap, steps - gap) >= steps / 6]
         far = far[np.isfinite(cost[far])]
         if len(far):
             alts.append(int(far[np.argmin(cost[far])]))
@@ -146,7 +163,7 @@ def _estimate_default(
         )
         cost = np.full_like(cost, np.inf)
         cost[keep] = dist_cost[keep] + cfg.search_truncation * coarse_viol
-    best = _starts(cost, groups, cfg)
+    best = _starts(cost, groups, cfg, hyps[:, :3, :3], data.model.symmetry.rotation_set())
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
     check = _subsample(pts, 2 * cfg.icp_points, rng)
     sigma = noise_sigma(check[:, 2], cfg.depth_noise_coeff)
