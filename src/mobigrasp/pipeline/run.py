@@ -315,6 +315,22 @@ def _snapshot(env: SimEnvironment, target: str) -> tuple[Any, Any]:
     return env.T_world_hand(), env.T_world_object(target)
 
 
+def _follow(robot: Any, times: Any, q: Any) -> None:
+    """Play a planned joint trajectory from where the arm really is.
+
+    Contact (closing on a heavy object) or a controller still settling can leave the arm a few
+    hundredths of a radian off the planned start, which the robot rightly refuses. The arm is
+    first brought to the planned start by a slow straight joint move (<= 0.25 rad/s, far below
+    every UR10 limit), then the trajectory is played as planned.
+    """
+    q = np.asarray(q, dtype=float)
+    q_now = np.asarray(robot.state().q, dtype=float)
+    gap = float(np.max(np.abs(q[0] - q_now)))
+    if gap > 1e-3:
+        robot.execute_trajectory([0.0, max(0.3, 4.0 * gap)], [q_now, q[0]])
+    robot.execute_trajectory(times, q)
+
+
 def _execute(
     env: SimEnvironment,
     target: str,
@@ -330,13 +346,13 @@ def _execute(
     obj: dict[str, Any] = {}
     if "retract" in pieces:
         with timer.stage("retract") as d:
-            robot.execute_trajectory(*pieces["retract"])
+            _follow(robot, *pieces["retract"])
             d.append(f"{pieces['retract'][0][-1]:.2f} s (via point above the pre-grasp)")
     with timer.stage("open") as d:
         robot.set_gripper(plan.grasp.width_open, config.grip_force)
         d.append(f"{1000 * plan.grasp.width_open:.0f} mm")
     with timer.stage("approach") as d:
-        robot.execute_trajectory(*pieces["approach"])
+        _follow(robot, *pieces["approach"])
         hand["open"], obj["open"] = _snapshot(env, target)
         d.append(f"{pieces['approach'][0][-1]:.2f} s")
     if views:
@@ -351,7 +367,7 @@ def _execute(
         d.append(f"width {1000 * st.gripper_width:.1f} mm, contact {st.gripper_contact}")
     with timer.stage("lift") as d:
         if "lift" in pieces:
-            robot.execute_trajectory(*pieces["lift"])
+            _follow(robot, *pieces["lift"])
         hand["lifted"], obj["lifted"] = _snapshot(env, target)
     with timer.stage("hold") as d:
         q = robot.state().q
@@ -364,4 +380,4 @@ def _execute(
     result.status, result.reason = "executed", result.outcome.reason
     with timer.stage("retreat"):
         if "retreat" in pieces:
-            robot.execute_trajectory(*pieces["retreat"])
+            _follow(robot, *pieces["retreat"])
