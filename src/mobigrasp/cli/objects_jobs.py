@@ -8,39 +8,17 @@ returned as ``{"error": ...}`` so one bad object does not hide the others' resul
 from __future__ import annotations
 
 import dataclasses
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mobigrasp.errors import GraspError, LibraryError, MobigraspError
+from mobigrasp import grasping
+from mobigrasp.errors import GraspError, MobigraspError
 from mobigrasp.objects import ObjectLibrary, import_mesh, thesis_object
 from mobigrasp.objects.builder import minimum_width
+from mobigrasp.objects.ycb import YCB_OBJECTS, ycb_dir
 
 __all__ = ["YCB_OBJECTS", "build_job", "check_fits", "grasp_job", "ycb_dir"]
-
-YCB_OBJECTS = ("003_cracker_box", "004_sugar_box", "005_tomato_soup_can", "006_mustard_bottle")
-_REPO = Path(__file__).resolve().parents[3]
-
-
-def ycb_dir(given: str | Path | None = None) -> Path:
-    """The YCB folder: ``given``, else ``$MOBIGRASP_SHARED/data/ycb``, else
-    ``<repo>/../shared/data/ycb``; LibraryError says where it looked."""
-    if given is not None:
-        candidates = [Path(given)]
-    else:
-        shared = os.environ.get("MOBIGRASP_SHARED")
-        candidates = [Path(shared) / "data" / "ycb"] if shared else []
-        candidates.append(_REPO.parent / "shared" / "data" / "ycb")
-    for c in candidates:
-        if all((c / "meshes" / f"{n}_textured.gltf").is_file() for n in YCB_OBJECTS):
-            return c
-    raise LibraryError(
-        f"YCB meshes not found in {', '.join(map(str, candidates))} (need meshes/"
-        f"<name>_textured.gltf for {', '.join(YCB_OBJECTS)}); pass --ycb DIR or set "
-        "MOBIGRASP_SHARED"
-    )
 
 
 def check_fits(model: Any, gripper: Any) -> None:
@@ -52,21 +30,6 @@ def check_fits(model: Any, gripper: Any) -> None:
             f"{gripper.name} opens ({gripper.max_width:.3f} m): no grasp can fit; use a smaller "
             "object or a gripper with a longer stroke"
         )
-
-
-def _grasp_api() -> tuple[Any, Any]:
-    """``generate_grasps`` and ``GraspConfig`` from the grasping package."""
-    try:
-        from mobigrasp.grasping import GraspConfig, generate_grasps
-    except ImportError:
-        try:
-            from mobigrasp.grasping.generate import generate_grasps
-            from mobigrasp.grasping.grasp_config import GraspConfig
-        except ImportError as e:
-            raise MobigraspError(
-                f"grasp generation is not available in this installation ({e})"
-            ) from e
-    return generate_grasps, GraspConfig
 
 
 def grasp_job(
@@ -88,11 +51,11 @@ def grasp_job(
         model = lib.load(name)
         gripper = get_gripper(gripper_name)
         check_fits(model, gripper)
-        generate_grasps, GraspConfig = _grasp_api()
         from mobigrasp.config import from_mapping
 
         overrides = {} if num is None else {"num_selected": num}
-        cfg_obj = from_mapping(GraspConfig, dict(config or {}), **overrides)
+        generate_grasps = grasping.generate_grasps  # looked up per call: swappable in tests
+        cfg_obj = from_mapping(grasping.GraspConfig, dict(config or {}), **overrides)
         grasps = generate_grasps(model, gripper, cfg_obj, seed=seed)
         if num is not None and len(grasps) > num:
             grasps = grasps.sorted().subset(np.arange(num))

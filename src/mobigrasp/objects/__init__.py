@@ -31,11 +31,13 @@ from mobigrasp.objects.thesis_io import (
     write_thesis_grasps,
     write_thesis_points,
 )
+from mobigrasp.objects.ycb import YCB_OBJECTS, ycb_dir, ycb_mesh
 
 __all__ = [
     "DEFAULT_FRICTION",
     "LIBRARY_ENV",
     "THESIS_OBJECTS",
+    "YCB_OBJECTS",
     "ObjectLibrary",
     "ObjectModel",
     "PhysicalProperties",
@@ -68,5 +70,7 @@ __all__ = [
     "thesis_object",
     "write_thesis_grasps",
     "write_thesis_points",
+    "ycb_dir",
+    "ycb_mesh",
     "z_symmetry",
 ]

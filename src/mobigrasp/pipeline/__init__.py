@@ -8,7 +8,6 @@ from mobigrasp.pipeline.library import (
     ensure_objects,
     ensure_ycb,
     load_objects,
-    ycb_mesh,
 )
 from mobigrasp.pipeline.outcome import (
     OUTCOME_LABELS,
@@ -70,5 +69,4 @@ __all__ = [
     "pose_configs",
     "run_grasp",
     "select_target",
-    "ycb_mesh",
 ]

@@ -9,7 +9,6 @@ primitives from their generators, the YCB objects from the shared meshes
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -22,32 +21,13 @@ from mobigrasp.objects import import_mesh, thesis_object
 from mobigrasp.objects.library import ObjectLibrary
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.objects.primitives import THESIS_OBJECTS
+from mobigrasp.objects.ycb import ycb_mesh
 
-__all__ = ["build_object", "ensure_objects", "ensure_ycb", "load_objects", "ycb_mesh"]
-
-_REPO = Path(__file__).resolve().parents[3]
+__all__ = ["build_object", "ensure_objects", "ensure_ycb", "load_objects"]
 
 
 def _stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
-
-
-def ycb_mesh(name: str, ycb: str | Path | None = None) -> Path:
-    """The textured glTF of YCB object ``name`` (LibraryError says where it looked)."""
-    if ycb is not None:
-        roots = [Path(ycb)]
-    else:
-        shared = os.environ.get("MOBIGRASP_SHARED")
-        roots = [Path(shared) / "data" / "ycb"] if shared else []
-        roots.append(_REPO.parent / "shared" / "data" / "ycb")
-    for r in roots:
-        p = r / "meshes" / f"{name}_textured.gltf"
-        if p.is_file():
-            return p
-    raise LibraryError(
-        f"no YCB mesh for {name!r} in {', '.join(map(str, roots))} (need "
-        f"meshes/{name}_textured.gltf); set MOBIGRASP_SHARED"
-    )
 
 
 def build_object(
