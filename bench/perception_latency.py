@@ -9,9 +9,10 @@ End to end: ``segment + clouds + pose + localize`` for all segments (known ident
 with identification. The online case (target: 33 ms median, one camera frame at 30 Hz): one
 target, the largest segment, from a fresh HD720 frame (nothing cached) to its stored grasps
 in the camera frame (``segment(limit=1)`` + cloud + ``default`` pose + ``grasps_in_camera``),
-beside two baselines timed in the same run on the same frames: ``target_before`` (the settings
-before this round: every segment refined, a fixed Tukey kernel, 500 ICP points, no second
-yaw per resting pose) and ``target_thesis`` (the thesis' pose
+beside two baselines timed in the same run on the same frames: ``target_before`` (the
+``default`` settings of the previous release: every segment refined, 24 yaw steps, ICP on 800
+points against the whole model cloud, no refinement along the rays) and ``target_thesis``
+(the thesis' pose
 recipe). Localisation (tags -> base pose) is not on the path to camera-frame grasps; it is
 timed alone and added in the ``*_with_localize`` lines.
 
@@ -44,10 +45,17 @@ from mobigrasp.robot.specs import DoraSpec
 from perception_common import Recorder, sim_scenes, stats
 
 CPU: dict[str, list[float]] = {}
-# the default preset and segmentation as they were before this round: every segment refined
-# at full resolution, a fixed 10 mm Tukey kernel, ICP on 500 points from the best hypothesis of
-# each of the 4 best resting poses (no second yaw per pose)
-BEFORE = pose_preset("default", tukey_sigmas=0.0, icp_points=500, yaw_alternates=0)
+# the default preset of the previous release: 24 yaw steps, 300 search points, ICP on 800
+# points (15 iterations) against the whole model cloud, no refinement along the camera rays
+BEFORE = pose_preset(
+    "default",
+    yaw_steps=24,
+    search_points=300,
+    icp_points=800,
+    icp_iterations=15,
+    icp_target_points=10**6,
+    ray_iterations=0,
+)
 
 
 def fresh(frame: Any) -> None:

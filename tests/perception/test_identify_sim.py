@@ -27,20 +27,8 @@ from mobigrasp.perception import (
 )
 
 # (object, resting, seed): standing in several placements, lying in stable poses
-# Known miss, kept visible: the carton seen nearly edge-on ends about 90 deg off in yaw (ADD-S
-# 11 mm) although the second ICP start is now symmetry-aware (trials 2002 and 2003 are fixed).
-KNOWN = {
-    ("carton", "upright", 1): "carton about 90 deg off in yaw (ADD-S 11 mm)",
-}
 CASES = [
-    pytest.param(
-        name,
-        resting,
-        seed,
-        marks=[pytest.mark.xfail(reason=KNOWN[(name, resting, seed)], strict=True)]
-        if (name, resting, seed) in KNOWN
-        else [],
-    )
+    (name, resting, seed)
     for name in ("bottle", "box", "carton", "medicine_box")
     for resting, seeds in (
         ("upright", (1, 2, 3)),

@@ -156,9 +156,9 @@ def test_min_depth_on_a_crop_equals_the_whole_image() -> None:
 
 
 def test_fast_options_and_fixed_kernel_keep_the_pose(cracker: ObjectModel) -> None:
-    """The optional shortcuts (early exit, free-space check pruned to the best hypotheses per
-    resting pose) and the earlier fixed Tukey kernel find the default's pose on a rendered
-    view."""
+    """The optional shortcuts (free-space check pruned to the best hypotheses per resting pose,
+    no refinement along the rays) and the earlier fixed Tukey kernel find the default's pose
+    on a rendered view."""
     frame, seg, pts, T_true = _view(cracker, 2.0, 5, noise=0.004)
     full = estimate_pose(cracker, pts, plane=seg.plane, frame=frame)
     fast = estimate_pose(
@@ -166,9 +166,7 @@ def test_fast_options_and_fixed_kernel_keep_the_pose(cracker: ObjectModel) -> No
         pts,
         plane=seg.plane,
         frame=frame,
-        config=pose_preset(
-            "default", violation_candidates=6, early_exit_fitness=0.98, tukey_sigmas=0.0
-        ),
+        config=pose_preset("default", violation_candidates=6, ray_iterations=0, tukey_sigmas=0.0),
     )
     assert fast.accepted and full.accepted
     assert add_s(cracker, fast.T_camera_object.matrix, T_true) < 0.005

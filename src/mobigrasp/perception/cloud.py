@@ -48,15 +48,19 @@ def _check_points(points: ArrayLike) -> NDArray[np.float64]:
 def statistical_outlier_filter(
     points: ArrayLike, nb_neighbors: int = 16, std_ratio: float = 2.0
 ) -> NDArray[np.bool_]:
-    """(N,) bool inlier mask of points (N, 3) [m] by the statistical criterion (cKDTree)."""
-    from scipy.spatial import cKDTree
+    """(N,) bool inlier mask of points (N, 3) [m] by the statistical criterion: a point whose
+    mean distance to its ``nb_neighbors`` nearest neighbours exceeds the mean of those means by
+    ``std_ratio`` standard deviations is an outlier (Open3D's ``remove_statistical_outlier``)."""
+    import open3d as o3d
 
     p = np.asarray(points, dtype=np.float64)
     if len(p) <= nb_neighbors:
         return np.ones(len(p), bool)
-    d, _ = cKDTree(p).query(p, k=nb_neighbors + 1)
-    mean = d[:, 1:].mean(axis=1)
-    return mean <= mean.mean() + std_ratio * mean.std()
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(p))
+    _, keep = cloud.remove_statistical_outlier(nb_neighbors, std_ratio)
+    out = np.zeros(len(p), bool)
+    out[np.asarray(keep, dtype=np.int64)] = True
+    return out
 
 
 def radius_filter(points: ArrayLike, radius: float, min_neighbors: int) -> NDArray[np.bool_]:

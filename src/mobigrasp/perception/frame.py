@@ -139,7 +139,14 @@ class RGBDFrame:
             m = np.asarray(mask, dtype=bool)
             if m.shape != self.shape:
                 raise PerceptionError(f"mask must have shape {self.shape}, got {m.shape}")
-            sel = m & self.valid
+            rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+            if len(rows) == 0:
+                return np.zeros((0, 3))
+            # only the mask's bounding box is read
+            r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+            d = self.depth[r0:r1, c0:c1]
+            v, u = np.nonzero(m[r0:r1, c0:c1] & np.isfinite(d))
+            return self.intrinsics.backproject(u + c0, v + r0, d[v, u])
         v, u = np.nonzero(sel)
         return self.intrinsics.backproject(u, v, self.depth[v, u])
 

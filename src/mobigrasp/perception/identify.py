@@ -5,10 +5,12 @@ the support plane and footprint: a partial view is never much larger than the ob
 its height above the table is the object's), then registration of the candidates that pass
 the size gate. A candidate counts only when its pose is accepted (fitness, RMSE and the
 free-space check of :func:`~mobigrasp.perception.pose.estimate_pose`); the accepted ones
-compete on the shape: the mean truncated distance of the view, smoothed over neighbouring
-pixels so that the stereo noise (5-8 mm at 1.3-1.5 m) does not drown the difference between a
-cylinder's arc and a box's face, to the posed model, weighted by the size cue. When no
-candidate's pose is accepted the segment is ``unknown``.
+compete on how well the posed model explains the measured depths along the camera rays
+(:func:`~mobigrasp.perception.pose_refine.ray_cost`: the stereo noise model, so that 5-15 mm
+of noise per pixel at 1.3-2 m does not drown the difference between a cylinder's arc and a
+box's face; rays that miss a too-small model count as outliers) plus the free-space violation
+(a too-large model hides the table), weighted by the size cue. When no candidate's pose is
+accepted the segment is ``unknown``.
 """
 
 from __future__ import annotations
@@ -27,14 +29,16 @@ from mobigrasp.perception.pose import (
     PoseConfig,
     PoseEstimate,
     estimate_pose,
-    score_pose,
 )
-from mobigrasp.perception.pose_scoring import _model_data
+from mobigrasp.perception.pose_refine import ray_cost
+from mobigrasp.perception.pose_scoring import _model_data, free_space_violation, noise_sigma
 from mobigrasp.perception.segmentation import Plane
 
 __all__ = ["Identification", "IdentifyConfig", "identify", "size_score"]
 
 UNKNOWN = "unknown"
+#: view points of the shape cue
+_CUE_POINTS = 1000
 
 
 @dataclass(frozen=True)
@@ -72,24 +76,6 @@ def _extent2(p: NDArray[np.float64], robust: bool = False) -> NDArray[np.float64
     if robust:
         return np.sort((np.percentile(e, 90, axis=0) - np.percentile(e, 10, axis=0)) / 0.8)[::-1]
     return np.sort(np.percentile(e, 98, axis=0) - np.percentile(e, 2, axis=0))[::-1]
-
-
-def _smoothed(p: NDArray[np.float64], n: int, seed: int, k: int = 16) -> NDArray[np.float64]:
-    """At most ``n`` view points (n, 3) [m] (camera frame), each the mean of its ``k``
-    nearest neighbours in the image (by viewing direction, not in 3-D, where the noise along
-    the ray would choose the neighbours): the per-pixel stereo noise drops by about sqrt(k)
-    while the shape, a few millimetres across, stays; a cylinder's arc and a box's face then
-    differ by much more than the noise left."""
-    from scipy.spatial import cKDTree
-
-    q = p if len(p) <= n else p[np.random.default_rng(seed).choice(len(p), n, replace=False)]
-    if len(p) < k:
-        return q
-    z = np.maximum(p[:, 2], 1e-6)
-    ray = p[:, :2] / z[:, None]
-    _, idx = cKDTree(ray).query(q[:, :2] / np.maximum(q[:, 2:], 1e-6), k=k)
-    z_s = np.median(z[idx], axis=1)
-    return np.column_stack([ray[idx].mean(axis=1) * z_s[:, None], z_s])
 
 
 def size_score(
@@ -179,7 +165,9 @@ def identify(
         for m in models
     }
     best: tuple[float, PoseEstimate] | None = None
-    check = _smoothed(p, 2000, pcfg.seed)
+    rng = np.random.default_rng(pcfg.seed)
+    view = p if len(p) <= _CUE_POINTS else p[rng.choice(len(p), _CUE_POINTS, replace=False)]
+    sigma = noise_sigma(view[:, 2], pcfg.depth_noise_coeff)
     for m in ranked[: cfg.max_candidates]:
         if sizes[m.name] < cfg.min_size_score:
             continue
@@ -188,15 +176,15 @@ def identify(
         if not est.accepted or est.T_camera_object is None:
             continue
         scores[m.name] = float(sizes[m.name] * est.fitness)
-        # accepted candidates compete on the mean truncated residual of the smoothed view
-        # (noise averages out over neighbouring pixels, a wrong shape does not). The free-space
-        # check is a gate of the pose (passed here), not a cue of the shape: a right model in a
-        # pose a few degrees off hides some table, a wrong one fits the view worse everywhere.
+        # accepted candidates compete on the depths along the rays and on the free space; the
+        # free-space check is also a gate of the pose (passed here)
         T = est.T_camera_object.matrix
-        _, _, d = score_pose(m, check, T, pcfg.inlier_distance)
-        cost = float(np.minimum(d, pcfg.search_truncation).mean())
+        cost = ray_cost(m, view, T, sigma, kernel_sigmas=pcfg.ray_kernel_sigmas)
+        if frame is not None:
+            viol = free_space_violation(m, T, frame, pcfg.free_space_margin, pcfg.depth_noise_coeff)
+            cost += pcfg.ray_violation_weight * viol
         cost *= 2.0 - sizes[m.name]  # a poor size fit counts against the candidate
-        reasons[m.name] += f", cost {1000 * cost:.2f} mm"
+        reasons[m.name] += f", ray cost {cost:.3f}"
         if best is None or cost < best[0]:
             best = (cost, est)
     if best is None:

@@ -5,14 +5,17 @@
   0.05 m and 10000 iterations each, the result of lowest inlier RMSE kept, then six
   point-to-point ICP passes with thresholds 0.5 / 2^k m, k = 0..5 (model registered to the view).
 - ``default``: the object rests on the support plane. For each stable resting pose of the model
-  and a coarse grid of yaw angles, the model's camera-facing surface is centred on the view in
+  and a grid of yaw angles (36), the model's camera-facing surface is centred on the view in
   the plane and the hypothesis is scored by the truncated distance of the view to the model
-  (all hypotheses in one vectorised pass); the best few (two resting poses, two yaws each,
-  then the other resting poses) are refined by point-to-plane ICP with a Tukey kernel scaled
-  to the stereo noise at the view's depth, registering the partial view into the model.
-  Symmetric objects skip the
-  yaw search about their axis. Without a plane, the hypotheses are the 24 axis permutations
-  of the principal axes.
+  plus the share of the model that would hide surfaces the camera sees (all hypotheses in one
+  vectorised pass). The best few (two resting poses, two yaws each, then the other resting
+  poses) are refined by point-to-plane ICP with a Tukey kernel scaled to the stereo noise at
+  the view's depth, registering the partial view into the model. The best two are then
+  refined along the camera rays (:mod:`mobigrasp.perception.pose_refine`: the residual is the
+  depth difference along each pixel's ray, the stereo camera's own noise model), and the one
+  whose depths best explain the view, hiding nothing the camera sees, wins. Symmetric objects
+  skip the yaw search about their axis. Without a plane, the hypotheses are the 24 axis
+  permutations of the principal axes.
 
 Both presets end with the same check: ``fitness`` (fraction of view points within
 ``inlier_distance`` of the posed model) and ``rmse`` of those inliers; an estimate outside the

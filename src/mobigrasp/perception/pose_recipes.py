@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
 from mobigrasp.perception.frame import RGBDFrame
 from mobigrasp.perception.pose_config import PoseConfig
+from mobigrasp.perception.pose_refine import ray_refine
 from mobigrasp.perception.pose_scoring import (
     _inverse,
     _ModelData,
@@ -35,9 +38,9 @@ def _plane_frame(plane: Plane, points: NDArray[np.float64]) -> NDArray[np.float6
 
 def _plane_hypotheses(
     data: _ModelData, pts: NDArray[np.float64], plane: Plane, cfg: PoseConfig
-) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """(K, 4, 4) T_camera_object hypotheses on the support plane and (K,) the index of the
-    resting pose each comes from."""
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+    """(K, 4, 4) T_camera_object hypotheses on the support plane, (K,) the index of the
+    resting pose each comes from, and (4, 4) T_camera_plane of the plane frame."""
     T_cp = _plane_frame(plane, pts)
     q = (pts - T_cp[:3, 3]) @ T_cp[:3, :3]  # view in the plane frame
     cam = -T_cp[:3, 3] @ T_cp[:3, :3]  # camera centre in the plane frame
@@ -55,16 +58,17 @@ def _plane_hypotheses(
         t = Rz @ T_ro[:3, 3]  # (S, 3)
         # camera-facing model points: n . (R^T (cam - t)) > n . p, one matmul for all yaws
         cam_obj = np.einsum("sji,sj->si", R, cam - t)  # (S, 3) camera in the object frame
-        vis = (data.normals @ cam_obj.T).T > data.normal_dot
+        sp = data.sparse
+        vis = (data.normals[sp] @ cam_obj.T).T > data.normal_dot[sp]
         w = vis / np.maximum(vis.sum(axis=1, keepdims=True), 1)
-        vis_c = np.einsum("sij,sj->si", R, w @ data.points) + t
+        vis_c = np.einsum("sij,sj->si", R, w @ data.points[sp]) + t
         T = np.tile(np.eye(4), (steps, 1, 1))
         T[:, :3, :3] = R
         T[:, :3, 3] = Rz @ T_ro[:3, 3]
         T[:, :2, 3] += q.mean(axis=0)[:2] - vis_c[:, :2]
         hyps.append(T_cp @ T)
     groups = np.concatenate([np.full(len(h), i) for i, h in enumerate(hyps)])
-    return np.concatenate(hyps), groups
+    return np.concatenate(hyps), groups, T_cp
 
 
 def _free_hypotheses(data: _ModelData, pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -141,71 +145,102 @@ def _estimate_default(
     rng: np.random.Generator,
     frame: RGBDFrame | None,
 ) -> tuple[NDArray[np.float64] | None, str]:
-    import open3d as o3d
+    q = _subsample(pts, cfg.search_points, rng)
+
+    def coarse_cost(T: NDArray[np.float64]) -> NDArray[np.float64]:
+        Ti = _inverse(T)
+        qo = q @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3]
+        return data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
 
     if plane is not None:
-        hyps, groups = _plane_hypotheses(data, pts, plane, cfg)
+        hyps, groups, _ = _plane_hypotheses(data, pts, plane, cfg)
     else:
         hyps = _free_hypotheses(data, pts)
         groups = np.arange(len(hyps))
-    q = _subsample(pts, cfg.search_points, rng)
-    Ti = _inverse(hyps)
-    qo = q @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3]
-    cost = dist_cost = data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
-    idx = rng.choice(len(data.points), min(300, len(data.points)), replace=False)
+    cost = coarse_cost(hyps)
+    idx = rng.choice(len(data.points), min(cfg.violation_points, len(data.points)), replace=False)
     sub_p, sub_n = data.points[idx], data.normals[idx]
+
+    def violation(T: NDArray[np.float64], points: int | None = None) -> NDArray[np.float64]:
+        if frame is None:
+            return np.zeros(len(T))
+        p, n = sub_p[:points], sub_n[:points]
+        return _violations(p, n, T, frame, cfg.free_space_margin, cfg.depth_noise_coeff)
+
     if frame is not None:  # visible-surface agreement: the model must not hide seen surfaces
         # only for the best few of each resting pose by distance: a violation only adds cost,
         # and the refinement starts from each resting pose's best
         keep = _best_per_group(cost, groups, cfg.violation_candidates)
-        coarse_viol = _violations(
-            sub_p, sub_n, hyps[keep], frame, cfg.free_space_margin, cfg.depth_noise_coeff
-        )
+        dist_cost = cost
         cost = np.full_like(cost, np.inf)
-        cost[keep] = dist_cost[keep] + cfg.search_truncation * coarse_viol
+        cost[keep] = dist_cost[keep] + cfg.search_truncation * violation(
+            hyps[keep], cfg.coarse_violation_points
+        )
     best = _starts(cost, groups, cfg, hyps[:, :3, :3], data.model.symmetry.rotation_set())
+    return _refine(data, pts, hyps[best], cfg, rng, violation)
+
+
+def _refine(
+    data: _ModelData,
+    pts: NDArray[np.float64],
+    starts: NDArray[np.float64],
+    cfg: PoseConfig,
+    rng: np.random.Generator,
+    violation: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+) -> tuple[NDArray[np.float64] | None, str]:
+    """Each start refined by point-to-plane ICP (Open3D, Tukey kernel scaled to the depth
+    noise, the partial view registered into the model); the one with the smallest truncated
+    distance plus free-space violation wins and is refined along the camera rays."""
+    import open3d as o3d
+
+    reg = o3d.pipelines.registration
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
     check = _subsample(pts, 2 * cfg.icp_points, rng)
     sigma = noise_sigma(check[:, 2], cfg.depth_noise_coeff)
     # the robust kernel (and the correspondence gate) at least tukey_sigmas x the depth noise
     tukey = max(cfg.tukey_k, cfg.tukey_sigmas * float(np.median(sigma)))
     gate = max(cfg.icp_distance, 2.0 * tukey)
-    est = o3d.pipelines.registration.TransformationEstimationPointToPlane(
-        o3d.pipelines.registration.TukeyLoss(k=tukey)
-    )
-    crit = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations)
-    inlier_gate = cfg.inlier_distance + 2.0 * sigma
-    results: list[tuple[float, NDArray[np.float64]]] = []
-    for k in best:
-        res = o3d.pipelines.registration.registration_icp(
-            src, data.o3d_cloud(), gate, Ti[k], est, crit
+    est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=tukey))
+    crit = reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations)
+    refined = []
+    for T0 in starts:
+        res = reg.registration_icp(
+            src, data.o3d_cloud(cfg.icp_target_points), gate, _inverse(T0), est, crit
         )
         if res.fitness > 0:
-            T = _inverse(np.asarray(res.transformation))
-            viol = (
-                0.0
-                if frame is None
-                else float(
-                    _violations(
-                        sub_p, sub_n, T[None], frame, cfg.free_space_margin, cfg.depth_noise_coeff
-                    )[0]
-                )
-            )
-            # same criterion as the coarse search, with exact distances on more points
-            Tinv = np.asarray(res.transformation)
-            d, _ = data.tree.query(check @ Tinv[:3, :3].T + Tinv[:3, 3])
-            cost_k = float(np.minimum(d, cfg.search_truncation).mean())
-            results.append((cost_k + cfg.search_truncation * viol, T))
-            # converged well: (almost) every view point on the model, nothing seen hidden
-            if float(np.mean(d < inlier_gate)) >= cfg.early_exit_fitness and viol <= 0.02:
-                break
-    if not results:
+            refined.append(_inverse(np.asarray(res.transformation)))
+    if not refined:
         return None, (
             f"ICP found no model point within {cfg.icp_distance} m of the view from any "
-            f"of {len(best)} starts: the view does not look like this object"
+            f"of {len(starts)} starts: the view does not look like this object"
         )
+    Ts = np.stack(refined)
+    # same criterion as the coarse search, with exact distances on more points, all at once
+    Ti = _inverse(Ts)
+    d, _ = data.tree.query(check @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3])
+    cost = np.minimum(d, cfg.search_truncation).mean(axis=1)
+    cost += cfg.search_truncation * violation(Ts)
+    results = [(float(c), T) for c, T in zip(cost, Ts)]
     results.sort(key=lambda r: r[0])
-    return results[0][1], "ok"
+    if cfg.ray_iterations == 0 or cfg.ray_candidates == 0:
+        return results[0][1], "ok"
+    # the best few along the camera rays; the one whose depths best explain the view wins
+    view = _subsample(pts, cfg.ray_points, rng)
+    sig = noise_sigma(view[:, 2], cfg.depth_noise_coeff)
+    out = [
+        ray_refine(
+            data.model,
+            view,
+            T,
+            sig,
+            iterations=cfg.ray_iterations,
+            kernel_sigmas=cfg.ray_kernel_sigmas,
+        )
+        for _, T in results[: cfg.ray_candidates]
+    ]
+    poses = np.stack([T for T, _ in out])
+    ray = np.array([c for _, c in out]) + cfg.ray_violation_weight * violation(poses)
+    return poses[int(np.argmin(ray))], "ok"
 
 
 # --- thesis recipe -----------------------------------------------------------------------------

@@ -3,7 +3,6 @@ through: distance of the view to the posed model, and free-space violation."""
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import numpy as np
@@ -26,6 +25,8 @@ class _ModelData:
         self.normals = np.array(model.normals, dtype=float)
         self.tree = cKDTree(self.points)
         self.normal_dot = np.einsum("ij,ij->i", self.normals, self.points)  # (N,) n . p
+        # a fixed, spread subset (at most 1000 points) for the coarse search's visible centroids
+        self.sparse = np.random.default_rng(0).permutation(len(self.points))[:1000]
         self._stable: NDArray[np.float64] | None = None
         self._o3d: Any = None
         self._field: Any = None
@@ -63,9 +64,9 @@ class _ModelData:
             self._stable = T
         return self._stable
 
-    def distance(self, p: NDArray[np.float64], trunc: float, res: float) -> NDArray[np.float64]:
-        """Distances (...,) [m] of object-frame points (..., 3) to the model surface, truncated
-        at ``trunc``, looked up in a cached distance field of voxel ``res``."""
+    def _distance_field(self, trunc: float, res: float) -> tuple[Any, ...]:
+        """(lo, dist): the truncated distance to the model surface on a grid of voxel ``res``
+        [m] from corner ``lo`` (3,); cached."""
         if self._field is None or self._field[0] != (trunc, res):
             from scipy import ndimage
 
@@ -76,22 +77,33 @@ class _ModelData:
             occ[idx[:, 0], idx[:, 1], idx[:, 2]] = False
             dist = np.minimum(ndimage.distance_transform_edt(occ) * res, trunc)
             self._field = ((trunc, res), lo, dist)
-        _, lo, dist = self._field
-        idx = np.floor((p - lo) / res + 0.5).astype(np.int64)
-        inside = np.all((idx >= 0) & (idx < np.array(dist.shape)), axis=-1)
-        out = np.full(p.shape[:-1], trunc)
-        ii = idx[inside]
-        out[inside] = dist[ii[:, 0], ii[:, 1], ii[:, 2]]
-        return out
+        return self._field[1:]  # type: ignore[no-any-return]
 
-    def o3d_cloud(self) -> Any:
-        if self._o3d is None:
+    def _voxels(self, p: NDArray[np.float64], trunc: float, res: float) -> NDArray[np.int64]:
+        """Flat indices (...,) of the voxels nearest to points (..., 3); points outside the
+        grid take its border voxels, which lie ``trunc`` beyond the model (distance trunc)."""
+        lo, dist = self._distance_field(trunc, res)
+        shape = np.array(dist.shape)
+        idx = np.clip(np.floor((p - lo) / res + 0.5).astype(np.int64), 0, shape - 1)
+        return idx @ np.array([shape[1] * shape[2], shape[2], 1])  # type: ignore[no-any-return]
+
+    def distance(self, p: NDArray[np.float64], trunc: float, res: float) -> NDArray[np.float64]:
+        """Distances (...,) [m] of object-frame points (..., 3) to the model surface, truncated
+        at ``trunc``, looked up in a cached distance field of voxel ``res``."""
+        _, dist = self._distance_field(trunc, res)
+        return dist.ravel()[self._voxels(p, trunc, res)]  # type: ignore[no-any-return]
+
+    def o3d_cloud(self, max_points: int) -> Any:
+        """The model's points with normals as an Open3D cloud, at most ``max_points`` of them
+        (a fixed random subset: Open3D's ICP builds its k-d tree of the target every call)."""
+        if self._o3d is None or self._o3d[0] != max_points:
             import open3d as o3d
 
-            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points))
-            pc.normals = o3d.utility.Vector3dVector(self.normals)
-            self._o3d = pc
-        return self._o3d
+            idx = np.random.default_rng(0).permutation(len(self.points))[:max_points]
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.points[idx]))
+            pc.normals = o3d.utility.Vector3dVector(self.normals[idx])
+            self._o3d = (max_points, pc)
+        return self._o3d[1]
 
 
 _CACHE: dict[int, _ModelData] = {}
@@ -205,20 +217,21 @@ def _violations(
     to lose their depth at the silhouette, cannot reject a pose that is a pixel off.
     """
     K = frame.intrinsics
-    pc = points @ np.swapaxes(T[:, :3, :3], 1, 2) + T[:, None, :3, 3]  # (K, M, 3)
-    nc = normals @ np.swapaxes(T[:, :3, :3], 1, 2)
-    z = pc[..., 2]
-    cos = np.einsum("kmi,kmi->km", nc, -pc) / np.maximum(np.linalg.norm(pc, axis=-1), 1e-9)
+    # float32 throughout: millimetres at a few metres, and half the memory traffic
+    Rt = np.swapaxes(T[:, :3, :3], 1, 2).astype(np.float32)
+    pc = points.astype(np.float32) @ Rt + T[:, None, :3, 3].astype(np.float32)  # (K, M, 3)
+    nc = normals.astype(np.float32) @ Rt
+    x, y, z = pc[..., 0], pc[..., 1], pc[..., 2]
+    cos = -(nc[..., 0] * x + nc[..., 1] * y + nc[..., 2] * z) / np.sqrt(x * x + y * y + z * z)
     vis = (cos > 0) & (z > 1e-3)
-    zs = np.where(vis, z, 1.0)
-    u = np.round(K.fx * pc[..., 0] / zs + K.cx).astype(np.int64)
-    v = np.round(K.fy * pc[..., 1] / zs + K.cy).astype(np.int64)
+    zs = np.where(vis, z, np.float32(1.0))
+    u = np.rint(np.float32(K.fx) * x / zs + np.float32(K.cx)).astype(np.int32)
+    v = np.rint(np.float32(K.fy) * y / zs + np.float32(K.cy)).astype(np.int32)
     inside = vis & (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
-    # one radius per pose, from the median depth of its visible points
-    with warnings.catch_warnings():  # poses without a visible point: all-NaN rows
-        warnings.simplefilter("ignore", RuntimeWarning)
-        z_med = np.nan_to_num(np.nanmedian(np.where(inside, z, np.nan), axis=1), nan=1.0)
-    radius = np.clip(np.ceil(K.fx * margin / z_med), _MIN_RADIUS, _MAX_RADIUS).astype(int)
+    # one radius per pose, from the mean depth of its visible points
+    n_in = inside.sum(axis=1)
+    z_mean = np.where(n_in > 0, (z * inside).sum(axis=1) / np.maximum(n_in, 1), 1.0)
+    radius = np.clip(np.ceil(K.fx * margin / z_mean), _MIN_RADIUS, _MAX_RADIUS).astype(int)
     z_obs = np.full(z.shape, np.nan, np.float32)
     for r in np.unique(radius):
         sel = inside & (radius == r)[:, None]
