@@ -37,8 +37,8 @@ class PoseConfig:
     violation_points: int = field(default=300, metadata=bounds(10, 100000))
     coarse_violation_points: int = field(default=300, metadata=bounds(10, 100000))
     violation_candidates: int = field(default=720, metadata=bounds(1, 720))
-    refine_candidates: int = field(default=4, metadata=bounds(1, 100))
-    yaw_alternates: int = field(default=1, metadata=bounds(0, 1))  # 1: a second yaw per pose
+    refine_candidates: int = field(default=6, metadata=bounds(1, 100))
+    yaw_alternates: int = field(default=2, metadata=bounds(0, 8))  # more yaws per pose
     icp_points: int = field(default=300, metadata=bounds(10, 10**6))
     icp_target_points: int = field(default=2000, metadata=bounds(10, 10**7))
     icp_distance: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
@@ -51,7 +51,7 @@ class PoseConfig:
     ray_points: int = field(default=300, metadata=bounds(10, 10**6))
     ray_kernel_sigmas: float = field(default=3.0, metadata=bounds(0.5, 100.0))
     # the best ICP results refined along the rays; the best explanation of the depths wins
-    ray_candidates: int = field(default=2, metadata=bounds(0, 100))
+    ray_candidates: int = field(default=3, metadata=bounds(0, 100))
     ray_violation_weight: float = field(default=0.5, metadata=bounds(0.0, 100.0))
     # acceptance (both presets)
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))

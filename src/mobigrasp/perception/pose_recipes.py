@@ -106,8 +106,9 @@ def _starts(
     symmetry: NDArray[np.float64] | None = None,
 ) -> list[int]:
     """ICP starts, best first: the best hypothesis of each of the two best resting poses,
-    then in each of them the best one at least 60 deg away from it (a box seen from one side
-    fits its 180-deg turn almost as well), then the best of the other resting poses.
+    then in each of them up to ``yaw_alternates`` more, each the best one at least 60 deg away
+    from those taken (a box seen from one side fits its half and quarter turns almost as
+    well), then the best of the other resting poses.
 
     With ``rotations`` (N, 3, 3) of the hypotheses and the model's ``symmetry`` group (K, 3, 3),
     "60 deg away" is measured modulo the symmetry, so a carton's alternative start is not its
@@ -116,24 +117,32 @@ def _starts(
     order = np.argsort(cost)
     _, first = np.unique(groups[order], return_index=True)
     heads = [int(i) for i in order[np.sort(first)] if np.isfinite(cost[i])]
-    alts = []
+    alts: list[list[int]] = []
     for h in heads[:2]:
         members = np.flatnonzero(groups == groups[h])  # consecutive yaw steps of one pose
         steps = len(members)
-        if steps < 6 or cfg.yaw_alternates == 0:
-            continue
-        if rotations is not None and symmetry is not None:
-            rel = np.einsum("ji,mjk->mik", rotations[h], rotations[members])  # R_h^T R_m
-            trace = np.einsum("mik,ski->ms", rel, symmetry).max(axis=1)
-            angle = np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
-            far = members[angle >= np.pi / 3 - 1e-9]
-        else:
-            gap = np.abs(members - h)
-            far = members[np.minimum(gap, steps - gap) >= steps / 6]
-        far = far[np.isfinite(cost[far])]
-        if len(far):
-            alts.append(int(far[np.argmin(cost[far])]))
-    out = heads[:2] + alts + heads[2:]
+        taken = [h]
+        if steps >= 6:
+            far = np.ones(steps, bool)
+            for _ in range(cfg.yaw_alternates):
+                t = taken[-1]
+                if rotations is not None and symmetry is not None:
+                    rel = np.einsum("ji,mjk->mik", rotations[t], rotations[members])  # R_t^T R_m
+                    trace = np.einsum("mik,ski->ms", rel, symmetry).max(axis=1)
+                    angle = np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
+                    far &= angle >= np.pi / 3 - 1e-9
+                else:
+                    gap = np.abs(members - t)
+                    far &= np.minimum(gap, steps - gap) >= steps / 6
+                ok = far & np.isfinite(cost[members])
+                if not ok.any():
+                    break
+                taken.append(int(members[ok][np.argmin(cost[members][ok])]))
+        alts.append(taken[1:])
+    out = heads[:2]
+    for k in range(cfg.yaw_alternates):  # the first alternatives of both, then the second
+        out += [a[k] for a in alts if len(a) > k]
+    out += heads[2:]
     return out[: cfg.refine_candidates]
 
 
