@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from mobigrasp.errors import ConfigError
 from mobigrasp.geometry import RigidTransform
 from mobigrasp.perception import CameraIntrinsics, RGBDFrame
 from mobigrasp.pipeline import crop_workspace
@@ -88,3 +90,15 @@ def test_trial_specs_share_seeds_between_presets():
         by_key.setdefault((s.row, s.trial), set()).add(s.seed)
     assert all(len(v) == 1 for v in by_key.values())
     assert len({next(iter(v)) for v in by_key.values()}) == len(by_key)  # distinct per trial
+
+
+def test_a_subset_of_rows_reruns_the_same_trials():
+    """``--objects`` runs the chosen rows' trials of the whole table (seed 1010 is the medicine
+    box's trial 10 whether or not the bottle runs too)."""
+    full = {(s.row, s.trial, s.preset): s for s in trial_specs(THESIS_ROWS, 12, 0)}
+    part = trial_specs(THESIS_ROWS, 12, 0, only=["medicine_box", "carton_half"])
+    assert {s.row for s in part} == {"medicine_box", "carton_half"} and len(part) == 2 * 12 * 2
+    assert all(s == full[(s.row, s.trial, s.preset)] for s in part)
+    assert any(s.seed == 1010 for s in part)
+    with pytest.raises(ConfigError, match="unknown row"):
+        trial_specs(THESIS_ROWS, 2, 0, only=["mug"])

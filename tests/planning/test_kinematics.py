@@ -152,6 +152,7 @@ def test_bad_input_refused() -> None:
 @example(np.array([0.0, 0.0, 0.0, -1.125, 0.0, 0.0]))  # stretched elbow, wrist singular
 @example(np.array([1e-5, 1e-5, 0.0, 1e-5, 1e-5, 1e-5]))  # ... and nearly so
 @example(np.array([-1e-5, -1e-5, 0.0, -1e-5, -1e-5, -1e-5]))
+@example(np.full(6, -1.32376166e-08))  # all at zero up to rounding: stretched and wrist singular
 @given(
     arrays(np.float64, 6, elements=st.floats(-np.pi, np.pi, allow_nan=False)),
 )

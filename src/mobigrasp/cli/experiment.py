@@ -86,7 +86,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown preset(s) {bad}; choose from default, thesis")
     lib = ObjectLibrary(args.library)
     ycb = args.experiment_name == "ycb"
-    rows = YCB_ROWS if ycb else THESIS_ROWS
+    table_rows = YCB_ROWS if ycb else THESIS_ROWS
+    rows = table_rows
+    wanted = None
     if args.objects:
         wanted = [o.strip() for o in args.objects.split(",") if o.strip()]
         unknown = [o for o in wanted if o not in [r[0] for r in rows]]
@@ -102,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         ensure_objects(lib, needed, progress=lambda m: _say(args, m))
     exp = ExperimentConfig(camera_mode=args.mode)
-    specs = trial_specs(rows, args.trials, args.seed, presets)
+    # a subset of the rows keeps the seeds of the whole table (its trials are the same)
+    specs = trial_specs(table_rows, args.trials, args.seed, presets, only=wanted)
     _say(
         args,
         f"{args.experiment_name}: {len(rows)} objects x {args.trials} trials x "

@@ -11,7 +11,7 @@ from mobigrasp.perception.cloud import (
 )
 from mobigrasp.perception.detect import Detection, detect_objects
 from mobigrasp.perception.frame import RGBDFrame
-from mobigrasp.perception.grasps import grasp_matrix, grasps_in_camera
+from mobigrasp.perception.grasps import grasp_matrix, grasps_in_camera, symmetric_grasps
 from mobigrasp.perception.identify import Identification, IdentifyConfig, identify, size_score
 from mobigrasp.perception.intrinsics import CameraIntrinsics
 from mobigrasp.perception.pose import (
@@ -23,6 +23,7 @@ from mobigrasp.perception.pose import (
     pose_preset,
     score_pose,
 )
+from mobigrasp.perception.pose_refine import ray_cost, ray_refine
 from mobigrasp.perception.segmentation import (
     Plane,
     Segment,
@@ -74,10 +75,13 @@ __all__ = [
     "object_cloud",
     "pose_preset",
     "radius_filter",
+    "ray_cost",
+    "ray_refine",
     "read_bag_frames",
     "save_frame",
     "score_pose",
     "size_score",
     "statistical_outlier_filter",
+    "symmetric_grasps",
     "voxel_downsample",
 ]

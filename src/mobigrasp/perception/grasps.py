@@ -8,15 +8,49 @@ from numpy.typing import NDArray
 from mobigrasp.errors import PerceptionError
 from mobigrasp.geometry import rows14_from_grasps
 from mobigrasp.grasping.grasp_set import GraspSet
+from mobigrasp.objects.model import Symmetry
 from mobigrasp.perception.pose import PoseEstimate
 
-__all__ = ["grasp_matrix", "grasps_in_camera"]
+__all__ = ["grasp_matrix", "grasps_in_camera", "symmetric_grasps"]
 
 
-def grasps_in_camera(grasps: GraspSet, estimate: PoseEstimate) -> GraspSet:
+def symmetric_grasps(grasps: GraspSet, symmetry: Symmetry) -> GraspSet:
+    """The grasps (``T_object_grasp``) under every rotation of a discrete ``symmetry`` group,
+    K times N rows (the input's first, then each further rotation's), same frame.
+
+    A symmetric object's pose is known only up to its symmetry (a cuboid seen upside down looks
+    the same), so a grasp stored for one face is as good on each face the symmetry maps it to;
+    without them a pose estimate turned by the symmetry keeps only the grasps of the faces it
+    turned into place. Objects without a discrete symmetry (none, continuous: their stored
+    grasps already go all round the axis) give the grasps unchanged.
+    """
+    if symmetry.kind != "discrete" or len(grasps) == 0:
+        return grasps
+    R = symmetry.rotation_set()
+    c = np.asarray(symmetry.center, dtype=float)
+    S = np.tile(np.eye(4), (len(R), 1, 1))  # rotations about the symmetry centre
+    S[:, :3, :3] = R
+    S[:, :3, 3] = c - R @ c
+    poses = np.einsum("kij,njl->knil", S, np.asarray(grasps.poses)).reshape(-1, 4, 4)
+    k = len(R)
+    return GraspSet(
+        poses,
+        np.tile(grasps.widths, k),
+        np.tile(grasps.quality, k),
+        np.tile(grasps.sim_success, k),
+        grasps.gripper,
+        grasps.frame,
+    )
+
+
+def grasps_in_camera(
+    grasps: GraspSet, estimate: PoseEstimate, symmetry: Symmetry | None = None
+) -> GraspSet:
     """The object's grasps (``T_object_grasp``) as ``T_camera_grasp``, by the estimated pose.
 
-    Raises PerceptionError for a rejected or missing estimate: a rejected pose is never used.
+    With the object's ``symmetry``, the grasps of every symmetric equivalent of the pose
+    (:func:`symmetric_grasps`). Raises PerceptionError for a rejected or missing estimate: a
+    rejected pose is never used.
     """
     if not estimate.accepted or estimate.T_camera_object is None:
         raise PerceptionError(
@@ -25,6 +59,8 @@ def grasps_in_camera(grasps: GraspSet, estimate: PoseEstimate) -> GraspSet:
     T = estimate.T_camera_object
     if grasps.frame != T.child:
         T = T.renamed(child=grasps.frame)
+    if symmetry is not None:
+        grasps = symmetric_grasps(grasps, symmetry)
     return grasps.transformed(T)
 
 

@@ -40,7 +40,8 @@ class PoseConfig:
     refine_candidates: int = field(default=6, metadata=bounds(1, 100))
     yaw_alternates: int = field(default=2, metadata=bounds(0, 8))  # more yaws per pose
     icp_points: int = field(default=300, metadata=bounds(10, 10**6))
-    icp_target_points: int = field(default=2000, metadata=bounds(10, 10**7))
+    check_points: int = field(default=400, metadata=bounds(10, 10**6))  # ranking the ICP results
+    icp_target_points: int = field(default=1000, metadata=bounds(10, 10**7))
     icp_distance: float = field(default=0.02, metadata=bounds(1e-4, 1.0))
     icp_iterations: int = field(default=10, metadata=bounds(1, 1000))
     tukey_k: float = field(default=0.01, metadata=bounds(1e-5, 1.0))

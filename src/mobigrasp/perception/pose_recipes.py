@@ -204,7 +204,7 @@ def _refine(
 
     reg = o3d.pipelines.registration
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(_subsample(pts, cfg.icp_points, rng)))
-    check = _subsample(pts, 2 * cfg.icp_points, rng)
+    check = _subsample(pts, cfg.check_points, rng)
     sigma = noise_sigma(check[:, 2], cfg.depth_noise_coeff)
     # the robust kernel (and the correspondence gate) at least tukey_sigmas x the depth noise
     tukey = max(cfg.tukey_k, cfg.tukey_sigmas * float(np.median(sigma)))

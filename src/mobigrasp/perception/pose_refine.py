@@ -13,7 +13,9 @@ centroid) then moves the model to explain the measured depths.
 
 Rays that miss the posed model carry no residual, so the refinement needs a start inside the
 basin (the ICP of :mod:`mobigrasp.perception.pose_recipes` gives it) and keeps the silhouette
-only through that start; a step that leaves fewer than ``min_hits`` rays on the model stops it.
+only through that start; a step that leaves fewer than ``min_hits`` rays on the model stops it,
+and the pose of lowest cost seen is returned. :func:`ray_cost` is the same loss as a score: it
+ranks the refined candidates and the identities of a segment.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from numpy.typing import NDArray
 
 from mobigrasp.objects.model import ObjectModel
 
-__all__ = ["ray_refine"]
+__all__ = ["ray_cost", "ray_refine"]
 
 _SCENES: dict[int, tuple[ObjectModel, Any]] = {}
 
@@ -136,7 +138,12 @@ def ray_refine(
         c = m.mean(axis=0)
         p = m - c
         # moving the surface by delta changes the hit depth by (n . delta) / (n . d)
-        J = np.hstack([np.cross(p, n), n]) / cos[:, None]
+        J = np.empty((len(p), 6))
+        J[:, 0] = p[:, 1] * n[:, 2] - p[:, 2] * n[:, 1]  # (p x n): d(n . (w x p)) / dw
+        J[:, 1] = p[:, 2] * n[:, 0] - p[:, 0] * n[:, 2]
+        J[:, 2] = p[:, 0] * n[:, 1] - p[:, 1] * n[:, 0]
+        J[:, 3:] = n
+        J /= cos[:, None]
         ru, ku = r[use], k[use]
         w = (1.0 - (ru / ku) ** 2) ** 2 / (ku / kernel_sigmas) ** 2
         A = (J * w[:, None]).T @ J

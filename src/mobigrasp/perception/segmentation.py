@@ -2,7 +2,8 @@
 
 The default :class:`TabletopSegmenter` is unsupervised: it fits the support plane to the
 organized cloud on a subsampled image grid (vectorised RANSAC + least-squares refinement), keeps
-the pixels above the plane within a height band, breaks them at depth discontinuities, labels
+the pixels above the plane within a height band, breaks them at depth discontinuities (the
+occluding object's edge cells still count for its size), labels
 connected components on the grid, and brings each component back to full resolution with its
 small holes (missing stereo depth) filled by morphology.
 """
@@ -105,6 +106,7 @@ class TabletopConfig:
     plane_threshold: float = field(default=0.012, metadata=bounds(1e-4, 0.2))
     ransac_iterations: int = field(default=256, metadata=bounds(8, 10000))
     ransac_sample: int = field(default=2000, metadata=bounds(100, 10**6))
+    plane_points: int = field(default=20000, metadata=bounds(100, 10**8))  # of the grid, at most
     min_plane_fraction: float = field(default=0.15, metadata=bounds(0.0, 1.0))
     max_tilt_deg: float = field(default=80.0, metadata=bounds(0.0, 90.0))
     support: Literal["highest", "dominant"] = field(
@@ -230,6 +232,8 @@ def fit_support_plane(points: NDArray[np.floating], cfg: TabletopConfig | None =
     """
     cfg = cfg or TabletopConfig()
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(p) > cfg.plane_points:  # a regular subsample: the fit's statistics are relative
+        p = p[:: -(-len(p) // cfg.plane_points)]
     p = p[np.all(np.isfinite(p), axis=1) & (p[:, 2] < cfg.max_depth)]
     if len(p) < 50:
         raise PerceptionError(
@@ -283,15 +287,18 @@ def _over_support(
     ij = uv[on_plane] - lo
     grid[ij[:, 0], ij[:, 1]] = True
     grid = ndimage.binary_dilation(grid, np.ones((3, 3), bool))
-    base = (core & (h <= cfg.max_base_height)).ravel()
-    lab = labels.ravel()[base]
-    cells = uv[base] - lo
-    inside = np.all((cells >= 0) & (cells < grid.shape), axis=1)
-    ok = np.zeros(len(cells), bool)
-    ok[inside] = grid[cells[inside, 0], cells[inside, 1]]
-    tot = np.bincount(lab, minlength=n + 1)
-    good = np.bincount(lab, weights=ok, minlength=n + 1)
-    return good >= 0.5 * np.maximum(tot, 1)
+
+    def share(sel: NDArray[np.bool_], support: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """(n + 1,) the share of each component's ``sel`` cells over ``support``."""
+        lab = labels.ravel()[sel]
+        cells = uv[sel] - lo
+        inside = np.all((cells >= 0) & (cells < support.shape), axis=1)
+        ok = np.zeros(len(cells), bool)
+        ok[inside] = support[cells[inside, 0], cells[inside, 1]]
+        tot = np.bincount(lab, minlength=n + 1)
+        return np.bincount(lab, weights=ok, minlength=n + 1) / np.maximum(tot, 1)
+
+    return share((core & (h <= cfg.max_base_height)).ravel(), grid) >= 0.5
 
 
 def _attach_floating(
@@ -330,6 +337,41 @@ def _attach_floating(
     return out
 
 
+def _depth_steps(
+    z: NDArray[np.floating], rel_jump: float
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """(far, near) (H, W) bool: grid cells on the far side of a depth discontinuity with any
+    8-neighbour (a jump of more than ``rel_jump`` times the larger depth), and on the near side
+    of one with a 4-neighbour.
+
+    Components break at both (a robot's thin gripper reaching down to the table is not joined
+    to its arm, whose base would then seem to stand on the table); the near cells still count
+    for the size of the component they border (dropping them ate a cell all round every object,
+    which left a 3 cm box at 1.7 m too few cells to count). NaN neighbours compare False:
+    missing depth is not a discontinuity.
+    """
+    far = np.zeros(z.shape, bool)
+    near = np.zeros(z.shape, bool)
+    H, W = z.shape
+    # (rows, cols) of a cell and of its neighbour: down, right, down-right, down-left
+    pairs = (
+        ((slice(0, H - 1), slice(None)), (slice(1, H), slice(None))),
+        ((slice(None), slice(0, W - 1)), (slice(None), slice(1, W))),
+        ((slice(0, H - 1), slice(0, W - 1)), (slice(1, H), slice(1, W))),
+        ((slice(0, H - 1), slice(1, W)), (slice(1, H), slice(0, W - 1))),
+    )
+    with np.errstate(invalid="ignore"):
+        for k, (a, b) in enumerate(pairs):
+            za, zb = z[a], z[b]
+            step = np.abs(za - zb) > rel_jump * np.fmax(za, zb)
+            far[a] |= step & (za > zb)
+            far[b] |= step & (zb > za)
+            if k < 2:  # near sides of steps to 4-neighbours only: the seed of the mask
+                near[a] |= step & (za < zb)
+                near[b] |= step & (zb < za)
+    return far, near
+
+
 class TabletopSegmenter:
     """Unsupervised segmentation of objects standing on a support plane (see module doc)."""
 
@@ -363,17 +405,11 @@ class TabletopSegmenter:
             & (h < cfg.max_height)
             & (np.nan_to_num(z, nan=1e9) < cfg.max_depth)
         )
-        # depth discontinuities break components: relative jump to any 4-neighbour
-        # (NaN neighbours compare False: missing depth is not a discontinuity)
-        jump = np.zeros_like(above)
-        with np.errstate(invalid="ignore"):
-            dz_v = np.abs(np.diff(z, axis=0)) > cfg.depth_jump * np.fmax(z[1:], z[:-1])
-            dz_h = np.abs(np.diff(z, axis=1)) > cfg.depth_jump * np.fmax(z[:, 1:], z[:, :-1])
-        jump[1:] |= dz_v
-        jump[:-1] |= dz_v
-        jump[:, 1:] |= dz_h
-        jump[:, :-1] |= dz_h
-        core = above & ~jump
+        far, near = _depth_steps(z, cfg.depth_jump)
+        # components break at both sides of every step (a thin gripper reaching down is not
+        # joined to its arm), but the near side's cells count for the size of the component
+        # they border: a 3 cm box far away is mostly edge
+        core = above & ~far & ~near
         labels, n = ndimage.label(core, structure=np.ones((3, 3), bool))
         if n == 0:
             return []
@@ -384,7 +420,10 @@ class TabletopSegmenter:
         grounded[0] = False
         grounded &= _over_support(labels, core, h, cloud, plane, cfg, n)
         labels = _attach_floating(labels, grounded, cloud, plane, cfg.attach_distance)
+        edge = np.where(above & near & ~far, ndimage.grey_dilation(labels, size=(3, 3)), 0)
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        sizes += np.bincount(edge.ravel(), minlength=n + 1)
+        sizes[0] = 0
         keep = np.flatnonzero((sizes >= min_cells) & grounded)
         if len(keep) == 0:
             return []
@@ -406,6 +445,9 @@ class TabletopSegmenter:
             sl = boxes[lab - 1]
             v0, v1 = max(sl[0].start * s - pad, 0), min(sl[0].stop * s + pad, H)
             u0, u1 = max(sl[1].start * s - pad, 0), min(sl[1].stop * s + pad, W)
+            # the full-resolution mask grows from the component's cells off its depth steps
+            # (an edge cell's block reaches past the edge onto what is seen behind); the growth
+            # below brings the silhouette back
             g = labels[v0 // s : -(-v1 // s), u0 // s : -(-u1 // s)] == lab
             m0 = np.repeat(np.repeat(g, s, axis=0), s, axis=1)
             m0 = m0[v0 - (v0 // s) * s :, u0 - (u0 // s) * s :][: v1 - v0, : u1 - u0]

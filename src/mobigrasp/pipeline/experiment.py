@@ -35,6 +35,7 @@ __all__ = [
     "TrialSpec",
     "run_trial",
     "summarise",
+    "trial_scene",
     "trial_specs",
 ]
 
@@ -91,13 +92,24 @@ def trial_specs(
     trials: int,
     seed: int,
     presets: Sequence[str] = ("default", "thesis"),
+    only: Sequence[str] | None = None,
 ) -> list[TrialSpec]:
-    """Every (row, trial, preset), the seed shared by the presets of one (row, trial)."""
+    """Every (row, trial, preset), the seed shared by the presets of one (row, trial).
+
+    Trial k of the i-th row of ``rows`` has seed ``seed * 100000 + 1000 i + k``. ``only``: run
+    just these rows (by name); they keep the seeds they have in the whole table, so a subset
+    reruns exactly those trials of a full run.
+    """
     if trials < 1:
         raise ConfigError(f"trials must be >= 1, got {trials}")
+    names = [r[0] for r in rows]
+    unknown = [o for o in (only or ()) if o not in names]
+    if unknown:
+        raise ConfigError(f"unknown row(s) {', '.join(unknown)}; the rows are {', '.join(names)}")
     return [
         TrialSpec(r[0], r[1], r[2], r[3], k, int(seed) * 100_000 + 1000 * i + k, p)
         for i, r in enumerate(rows)
+        if only is None or r[0] in only
         for k in range(trials)
         for p in presets
     ]
@@ -120,29 +132,21 @@ def _placement(
     return T
 
 
-def run_trial(
-    spec: TrialSpec,
-    library_root: str,
-    experiment: ExperimentConfig,
-    overrides: dict[str, Any] | None = None,
-) -> dict[str, Any]:
-    """Run one trial in a fresh simulation; a JSON-ready record of it (picklable job)."""
-    import warnings
+def trial_scene(
+    spec: TrialSpec, model: Any, experiment: ExperimentConfig
+) -> tuple[Any, Any, np.ndarray]:
+    """The trial's simulated cell: (SceneConfig, the simulated object, T_world_object (4, 4)).
 
-    from mobigrasp.objects import ObjectLibrary
-    from mobigrasp.pipeline.config import pipeline_preset
-    from mobigrasp.pipeline.library import load_objects
-    from mobigrasp.pipeline.run import run_grasp
-    from mobigrasp.pipeline.sim_env import SimEnvironment
+    ``model`` is the library's model of ``spec.sim_object``; the simulated object is that model
+    named ``spec.target`` with the trial's mass. Build the world with
+    ``SimWorld(scene, [sim_model], placements={spec.target: T})``: the same cell, placement and
+    sensor noise as :func:`run_trial` (a failed trial's scene can be rebuilt from its seed).
+    """
     from mobigrasp.robot.specs import DoraSpec
-    from mobigrasp.sim import SceneConfig, SimWorld
+    from mobigrasp.sim import SceneConfig
     from mobigrasp.sim.camera import CameraConfig
 
-    os.environ.setdefault("MUJOCO_GL", "egl")  # workers (local pool, Ray) render headless
-    t0 = time.perf_counter()
-    lib = ObjectLibrary(library_root)
-    models, grasps = load_objects(lib)
-    sim_model = models[spec.sim_object]
+    sim_model = model
     if spec.mass is not None:
         from mobigrasp.objects import physical_properties
 
@@ -166,6 +170,30 @@ def run_trial(
     )
     rng = np.random.default_rng(spec.seed)
     T = _placement(sim_model, rng, table, experiment.region)
+    return scene, sim_model, T
+
+
+def run_trial(
+    spec: TrialSpec,
+    library_root: str,
+    experiment: ExperimentConfig,
+    overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Run one trial in a fresh simulation; a JSON-ready record of it (picklable job)."""
+    import warnings
+
+    from mobigrasp.objects import ObjectLibrary
+    from mobigrasp.pipeline.config import pipeline_preset
+    from mobigrasp.pipeline.library import load_objects
+    from mobigrasp.pipeline.run import run_grasp
+    from mobigrasp.pipeline.sim_env import SimEnvironment
+    from mobigrasp.sim import SimWorld
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # workers (local pool, Ray) render headless
+    t0 = time.perf_counter()
+    lib = ObjectLibrary(library_root)
+    models, grasps = load_objects(lib)
+    scene, sim_model, T = trial_scene(spec, models[spec.sim_object], experiment)
     config = pipeline_preset(spec.preset, **(overrides or {}))
     record: dict[str, Any] = {
         "row": spec.row,

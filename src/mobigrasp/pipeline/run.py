@@ -7,10 +7,12 @@ localisation or pose estimation is rejected, or the target is unknown, the robot
 and the result says why (``status = "stopped"``).
 
 Execution: open to the object's width plus clearance; joint move to the pre-grasp (back along
-the approach), straight-line approach (the hand placed so that the fingertips meet the grasp at
-the commanded opening: the TCP comes from the RG6 width curve, or the preset's constant offset);
-close with the grip force; lift; hold; retreat. The base moves first only when no grasp is
-reachable from where it stands; it then localises again and re-plans the arm.
+the approach, planned around the target's model at its estimated pose); straight-line approach
+(the hand placed so that the fingertips meet the grasp at the commanded opening: the TCP comes
+from the RG6 width curve, or the preset's constant offset); close with the grip force; lift;
+hold; retreat. The base moves first only when no grasp is reachable from where it stands; it
+then localises again and re-plans the arm. The grasps of a symmetric object are tried in every
+pose its symmetry makes equivalent to the estimate.
 """
 
 from __future__ import annotations
@@ -182,6 +184,7 @@ def _plan(
     target: str,
     grasps_cam: GraspSet,
     obstacles_cam: np.ndarray,
+    target_cam: np.ndarray,
     config: PipelineConfig,
     timer: StageTimer,
     frames: RunFrames,
@@ -191,6 +194,7 @@ def _plan(
     with timer.stage("grasps to world/base") as d:
         g_world = frames.grasps_in(grasps_cam, "world")
         obstacles = frames.points_in(obstacles_cam, "camera", "world")
+        target_world = frames.points_in(target_cam, "camera", "world")
         d.append(f"{len(g_world)} grasps, {len(obstacles)} obstacle points")
     with timer.stage("grasp choice + base placement") as d:
         st = env.robot.state()
@@ -205,6 +209,7 @@ def _plan(
                     st.q,
                     env.table,
                     obstacles,
+                    target_world=target_world,
                     width_current=st.gripper_width,
                     config=placement_config(config),
                 )
@@ -249,12 +254,17 @@ def _run(
             f"`mobigrasp objects grasps {target}`",
         )
     with timer.stage("grasps to camera") as d:
-        g_cam = grasps_in_camera(grasps[target], est)
+        # the estimate holds only up to the object's symmetry: grasps of every equivalent pose
+        g_cam = grasps_in_camera(grasps[target], est, models[target].symmetry)
         d.append(f"{len(g_cam)} grasps")
     _localize(env, frame, config, timer, frames)
     others = [x.points for x in result.detection_list if x is not det]
     obstacles_cam = np.concatenate(others) if others else np.zeros((0, 3))
-    plan = _plan(env, target, g_cam, obstacles_cam, config, timer, frames, result)
+    # the target's model at its estimated pose: the arm's transfer must not sweep through it
+    assert est.T_camera_object is not None  # accepted estimates carry a pose (_perceive)
+    T_co = est.T_camera_object.matrix
+    target_cam = np.asarray(models[target].points) @ T_co[:3, :3].T + T_co[:3, 3]
+    plan = _plan(env, target, g_cam, obstacles_cam, target_cam, config, timer, frames, result)
     robot = env.robot
     base = {
         "base_distance_m": 0.0,
@@ -283,7 +293,7 @@ def _run(
         with timer.stage("frame") as d:
             frame = env.read()
         _localize(env, frame, config, timer, frames)
-        plan = _plan(env, target, g_cam, obstacles_cam, config, timer, frames, result)
+        plan = _plan(env, target, g_cam, obstacles_cam, target_cam, config, timer, frames, result)
     _refuse_unsafe(plan)
     result.plan = {**plan.summary(), **base, "base_moves": result.base_moves}
     result.plan["energy_J"] = result.plan["energy_arm_J"] + base["energy_base_J"]

@@ -304,6 +304,7 @@ def plan_motion(
     table: Box,
     obstacles_world: ArrayLike | None = None,
     *,
+    target_world: ArrayLike | None = None,
     width_current: float | None = None,
     config: BasePlacementConfig | None = None,
 ) -> MotionPlan:
@@ -315,6 +316,11 @@ def plan_motion(
         q_current: (6,) [rad] current arm joints.
         table: the table box in the world frame.
         obstacles_world: (M, 3) [m] points of the other objects, world frame.
+        target_world: (K, 3) [m] surface points of the object to grasp (its model at the
+            estimated pose), world frame: an obstacle for the arm's transfer to the pre-grasp
+            and while the base drives, not for the grasp's own straight approach, close and
+            lift (the fingers must reach around it). None: the transfer ignores the target,
+            and a joint move may sweep the hand through it.
 
     Raises:
         PlanningError: the object cannot be reached from any base pose (outside the room, under
@@ -335,6 +341,10 @@ def plan_motion(
     q0 = np.asarray(q_current, dtype=float).reshape(6)
     pts = np.zeros((0, 3)) if obstacles_world is None else np.asarray(obstacles_world, float)
     world = Scene(table=table, obstacles=pts, frame="world")
+    target = np.zeros((0, 3)) if target_world is None else np.asarray(target_world, float)
+    # the target is in the way of every motion but the grasp's own approach, close and lift
+    obstacles_all = np.concatenate([pts.reshape(-1, 3), target.reshape(-1, 3)])
+    world_all = Scene(table=table, obstacles=obstacles_all, frame="world")
     tc, tyaw, th = _table_frame(table)
     w0 = model.gripper.max_width if width_current is None else float(width_current)
 
@@ -346,6 +356,7 @@ def plan_motion(
     def attempt(pose: FloatArray, est: float) -> tuple[GraspChoice, Scene]:
         T_wb = RigidTransform(planar_pose_matrix(*pose), "world", "base")
         scene = world.moved(T_wb.inverse().matrix, "base")
+        scene_transfer = world_all.moved(T_wb.inverse().matrix, "base")
         g = grasps_world.transformed(T_wb.inverse())
 
         def reachable(path: GraspPath) -> str:
@@ -358,7 +369,7 @@ def plan_motion(
                     path.q_pregrasp,
                     path.T_base_pregrasp,
                     path.width_open,
-                    scene,
+                    scene_transfer,
                     arm_cfg,
                 )
             except PlanningError as e:
@@ -375,7 +386,7 @@ def plan_motion(
             base_distance=est,
             accept_path=reachable,
         )
-        return choice, scene
+        return choice, scene_transfer  # the scene the arm's transfer is planned in
 
     best: tuple[float, FloatArray, GraspChoice, Scene, BasePath] | None = None
     errors: list[str] = []
@@ -427,7 +438,7 @@ def plan_motion(
                 if len(errors) < 4:
                     errors.append(f"from base pose {np.round(cands[i], 2).tolist()}: {e}")
                 continue
-            why = _arm_clear_while_driving(model, q0, w0, world, path, cfg)
+            why = _arm_clear_while_driving(model, q0, w0, world_all, path, cfg)
             if why:
                 if len(errors) < 4:
                     errors.append(f"from base pose {np.round(cands[i], 2).tolist()}: {why}")

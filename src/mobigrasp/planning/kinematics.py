@@ -222,7 +222,7 @@ class ArmKinematics:
         T14 = _inv(T01) @ T[:, None, None] @ _inv(T46)  # (N, 2, 2, 4, 4)
         x, y = T14[..., 0, 3], T14[..., 1, 3]
         c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
-        ok3 = ok1[:, None, None] & (np.abs(c3) <= 1.0 + 1e-9)
+        ok3 = ok1[:, None, None] & (np.abs(c3) <= 1.0 + 1e-6)  # clipped; FK check decides
         a3c = np.arccos(np.clip(c3, -1.0, 1.0))
         phi234 = np.arctan2(T14[..., 1, 0], T14[..., 0, 0])
         t3 = np.stack([a3c, -a3c], axis=-1)  # (N, 2, 2, 2)
@@ -245,12 +245,38 @@ class ArmKinematics:
         valid = np.broadcast_to(ok3[..., None], t3.shape)
         Qf = Q.reshape(n, 8, 6).copy()
         vf = valid.reshape(n, 8).copy()
-        # verify every branch by FK (guards the clipped near-boundary cases)
+        # verify every branch by FK (guards the clipped near-boundary cases); branches a little
+        # off (rounding amplified where the elbow is stretched and the wrist singular at once)
+        # get a few Newton steps on the FK first
         Qs = np.where(vf[..., None], Qf, 0.0)
         err = np.abs(self.fk(Qs) - T[:, None]).reshape(n, 8, 16).max(axis=-1)
+        close = vf & (err >= tol) & (err < 1e-5)
+        if close.any():
+            Tc = np.broadcast_to(T[:, None], (n, 8, 4, 4))[close]
+            Qf[close] = wrap_to_pi(self._polish(Qf[close], Tc))
+            Qs = np.where(vf[..., None], Qf, 0.0)
+            err = np.abs(self.fk(Qs) - T[:, None]).reshape(n, 8, 16).max(axis=-1)
         vf &= err < tol
         Qf[~vf] = np.nan
         return Qf, vf
+
+    def _polish(self, q: FloatArray, T: FloatArray, steps: int = 4) -> FloatArray:
+        """Newton steps (least squares, finite-difference Jacobian) taking joints q (M, 6) to
+        flange poses T (M, 4, 4): position error and the rotation's skew part."""
+
+        def residual(qq: FloatArray) -> FloatArray:
+            F = self.fk(qq)
+            dR = F[..., :3, :3] - T[..., :3, :3]
+            return np.concatenate(
+                [F[..., :3, 3] - T[..., :3, 3], dR.reshape(*dR.shape[:-2], 9)], -1
+            )
+
+        h = 1e-7
+        for _ in range(steps):
+            r = residual(q)  # (M, 12)
+            J = np.stack([(residual(q + h * e) - r) / h for e in np.eye(6)], axis=-1)  # (M, 12, 6)
+            q = q - np.einsum("mij,mj->mi", np.linalg.pinv(J, rcond=1e-10), r)
+        return q
 
     def wraps(self, q: ArrayLike) -> FloatArray:
         """Every 2 pi-shifted copy (M, 6) of one joint vector (6,) within the joint limits."""
