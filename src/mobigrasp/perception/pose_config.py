@@ -52,7 +52,7 @@ class PoseConfig:
     ray_points: int = field(default=300, metadata=bounds(10, 10**6))
     ray_kernel_sigmas: float = field(default=3.0, metadata=bounds(0.5, 100.0))
     # the best ICP results refined along the rays; the best explanation of the depths wins
-    ray_candidates: int = field(default=3, metadata=bounds(0, 100))
+    ray_candidates: int = field(default=2, metadata=bounds(0, 100))
     ray_violation_weight: float = field(default=0.5, metadata=bounds(0.0, 100.0))
     # acceptance (both presets)
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))

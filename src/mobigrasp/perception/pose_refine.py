@@ -116,14 +116,14 @@ def ray_refine(
     """
     scene = _raycaster(model)
     q = np.asarray(points_camera, dtype=float)
-    rng = np.linalg.norm(q, axis=1)
-    dirs = q / np.maximum(rng, 1e-9)[:, None]
+    ray_len = np.linalg.norm(q, axis=1)
+    dirs = q / np.maximum(ray_len, 1e-9)[:, None]
     k = np.maximum(kernel_sigmas * np.asarray(sigma, dtype=float), min_kernel)
     T = np.array(T_camera_object, dtype=float)
     best: tuple[float, NDArray[np.float64]] | None = None
     for i in range(iterations + 1):
         t_hit, normals = _cast(scene, dirs, T)
-        r = t_hit - rng  # model depth minus measured depth along each ray [m]
+        r = t_hit - ray_len  # model depth minus measured depth along each ray [m]
         cost = _tukey(r, k)
         if best is None or cost < best[0]:
             best = (cost, T)
@@ -179,8 +179,8 @@ def ray_cost(
     0 when every measured depth is where the model says, 1 for a ray that misses the model or
     is more than the kernel off. Lower is better."""
     q = np.asarray(points_camera, dtype=float)
-    rng = np.linalg.norm(q, axis=1)
-    t_hit, _ = _cast(_raycaster(model), q / np.maximum(rng, 1e-9)[:, None], T_camera_object)
+    ray_len = np.linalg.norm(q, axis=1)
+    t_hit, _ = _cast(_raycaster(model), q / np.maximum(ray_len, 1e-9)[:, None], T_camera_object)
     return _tukey(
-        t_hit - rng, np.maximum(kernel_sigmas * np.asarray(sigma, dtype=float), min_kernel)
+        t_hit - ray_len, np.maximum(kernel_sigmas * np.asarray(sigma, dtype=float), min_kernel)
     )

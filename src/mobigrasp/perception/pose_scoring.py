@@ -25,8 +25,8 @@ class _ModelData:
         self.normals = np.array(model.normals, dtype=float)
         self.tree = cKDTree(self.points)
         self.normal_dot = np.einsum("ij,ij->i", self.normals, self.points)  # (N,) n . p
-        # a fixed, spread subset (at most 1000 points) for the coarse search's visible centroids
-        self.sparse = np.random.default_rng(0).permutation(len(self.points))[:1000]
+        # a fixed, spread subset (at most 500 points) for the coarse search's visible centroids
+        self.sparse = np.random.default_rng(0).permutation(len(self.points))[:500]
         self._stable: NDArray[np.float64] | None = None
         self._o3d: Any = None
         self._field: Any = None

@@ -105,7 +105,7 @@ class TabletopConfig:
     stride: int = field(default=0, metadata=bounds(0, 16))  # 0: auto (grid of ~320 columns)
     plane_threshold: float = field(default=0.012, metadata=bounds(1e-4, 0.2))
     ransac_iterations: int = field(default=256, metadata=bounds(8, 10000))
-    ransac_sample: int = field(default=2000, metadata=bounds(100, 10**6))
+    ransac_sample: int = field(default=1000, metadata=bounds(100, 10**6))
     plane_points: int = field(default=20000, metadata=bounds(100, 10**8))  # of the grid, at most
     min_plane_fraction: float = field(default=0.15, metadata=bounds(0.0, 1.0))
     max_tilt_deg: float = field(default=80.0, metadata=bounds(0.0, 90.0))
