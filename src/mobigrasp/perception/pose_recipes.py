@@ -38,9 +38,9 @@ def _plane_frame(plane: Plane, points: NDArray[np.float64]) -> NDArray[np.float6
 
 def _plane_hypotheses(
     data: _ModelData, pts: NDArray[np.float64], plane: Plane, cfg: PoseConfig
-) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
-    """(K, 4, 4) T_camera_object hypotheses on the support plane, (K,) the index of the
-    resting pose each comes from, and (4, 4) T_camera_plane of the plane frame."""
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """(K, 4, 4) T_camera_object hypotheses on the support plane and (K,) the index of the
+    resting pose each comes from."""
     T_cp = _plane_frame(plane, pts)
     q = (pts - T_cp[:3, 3]) @ T_cp[:3, :3]  # view in the plane frame
     cam = -T_cp[:3, 3] @ T_cp[:3, :3]  # camera centre in the plane frame
@@ -68,7 +68,7 @@ def _plane_hypotheses(
         T[:, :2, 3] += q.mean(axis=0)[:2] - vis_c[:, :2]
         hyps.append(T_cp @ T)
     groups = np.concatenate([np.full(len(h), i) for i, h in enumerate(hyps)])
-    return np.concatenate(hyps), groups, T_cp
+    return np.concatenate(hyps), groups
 
 
 def _free_hypotheses(data: _ModelData, pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -162,7 +162,7 @@ def _estimate_default(
         return data.distance(qo, cfg.search_truncation, cfg.search_resolution).mean(axis=1)
 
     if plane is not None:
-        hyps, groups, _ = _plane_hypotheses(data, pts, plane, cfg)
+        hyps, groups = _plane_hypotheses(data, pts, plane, cfg)
     else:
         hyps = _free_hypotheses(data, pts)
         groups = np.arange(len(hyps))
