@@ -171,3 +171,21 @@ def test_fast_options_and_fixed_kernel_keep_the_pose(cracker: ObjectModel) -> No
     assert fast.accepted and full.accepted
     assert add_s(cracker, fast.T_camera_object.matrix, T_true) < 0.005
     assert add_s(cracker, fast.T_camera_object.matrix, full.T_camera_object.matrix) < 0.005
+
+
+def test_estimate_carries_the_free_space_violation_of_its_pose(cracker: ObjectModel) -> None:
+    """The violation the acceptance check measured is the one of the returned pose (identify
+    ranks candidates by it): a model much larger than the view hides the table around it.
+    Without a frame there is none."""
+    from mobigrasp.objects.primitives import cuboid
+    from mobigrasp.perception import free_space_violation
+
+    frame, seg, pts, _ = _view(cracker, 0.3, 0)
+    big = cuboid(0.4, 0.35, 0.3, name="crate")
+    cfg = pose_preset("default")
+    est = estimate_pose(big, pts, plane=seg.plane, frame=frame, config=cfg)
+    T = est.T_camera_object.matrix
+    want = free_space_violation(big, T, frame, cfg.free_space_margin, cfg.depth_noise_coeff)
+    assert want > cfg.max_free_space_violation and not est.accepted
+    assert est.free_space == pytest.approx(want, abs=1e-12)
+    assert estimate_pose(big, pts, plane=seg.plane, config=cfg).free_space == 0.0

@@ -31,7 +31,7 @@ from mobigrasp.perception.pose import (
     estimate_pose,
 )
 from mobigrasp.perception.pose_refine import ray_cost
-from mobigrasp.perception.pose_scoring import _model_data, free_space_violation, noise_sigma
+from mobigrasp.perception.pose_scoring import _model_data, noise_sigma
 from mobigrasp.perception.segmentation import Plane
 
 __all__ = ["Identification", "IdentifyConfig", "identify", "size_score"]
@@ -180,9 +180,7 @@ def identify(
         # free-space check is also a gate of the pose (passed here)
         T = est.T_camera_object.matrix
         cost = ray_cost(m, view, T, sigma, kernel_sigmas=pcfg.ray_kernel_sigmas)
-        if frame is not None:
-            viol = free_space_violation(m, T, frame, pcfg.free_space_margin, pcfg.depth_noise_coeff)
-            cost += pcfg.ray_violation_weight * viol
+        cost += pcfg.ray_violation_weight * est.free_space  # measured by the estimate's check
         cost *= 2.0 - sizes[m.name]  # a poor size fit counts against the candidate
         reasons[m.name] += f", ray cost {cost:.3f}"
         if best is None or cost < best[0]:

@@ -82,14 +82,18 @@ def estimate_pose(
     pts = pts[np.all(np.isfinite(pts), axis=1)]
 
     def result(
-        T: NDArray[np.float64] | None, fit: float, rmse: float, ok: bool, why: str
+        T: NDArray[np.float64] | None,
+        fit: float,
+        rmse: float,
+        ok: bool,
+        why: str,
+        viol: float = 0.0,
     ) -> PoseEstimate:
         tf = (
             None if T is None else RigidTransform.from_matrix_projected(T, camera_frame, model.name)
         )
-        return PoseEstimate(
-            tf, fit, rmse, ok, why, cfg.method, time.perf_counter() - t0, model.name
-        )
+        dt = time.perf_counter() - t0
+        return PoseEstimate(tf, fit, rmse, ok, why, cfg.method, dt, model.name, viol)
 
     if len(pts) < cfg.min_points:
         return result(
@@ -112,6 +116,7 @@ def estimate_pose(
     fit, rmse, _ = score_pose(model, sp, T, cfg.inlier_distance + 2.0 * sigma)
     max_rmse = cfg.max_rmse + float(np.median(sigma))
     problems = []
+    viol = 0.0
     if fit < cfg.min_fitness:
         problems.append(
             f"fitness {fit:.2f} < {cfg.min_fitness:.2f} (share of view points within "
@@ -127,5 +132,5 @@ def estimate_pose(
                 f"sees behind it (max {100 * cfg.max_free_space_violation:.0f} %)"
             )
     if problems:
-        return result(T, fit, rmse, False, "rejected: " + "; ".join(problems))
-    return result(T, fit, rmse, True, "accepted")
+        return result(T, fit, rmse, False, "rejected: " + "; ".join(problems), viol)
+    return result(T, fit, rmse, True, "accepted", viol)

@@ -82,7 +82,8 @@ def pose_preset(name: str, **overrides: Any) -> PoseConfig:
 @dataclass(frozen=True)
 class PoseEstimate:
     """Result of a pose estimate. ``T_camera_object`` is None when nothing was found; when
-    ``accepted`` is False it must not be used (``reason`` says why)."""
+    ``accepted`` is False it must not be used (``reason`` says why). ``free_space`` is the free-
+    space violation of the returned pose in [0, 1] (0 when no frame was given)."""
 
     T_camera_object: RigidTransform | None
     fitness: float
@@ -92,3 +93,4 @@ class PoseEstimate:
     method: str = "default"
     seconds: float = 0.0
     object_name: str = ""
+    free_space: float = 0.0

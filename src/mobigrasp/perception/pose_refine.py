@@ -82,6 +82,21 @@ def _tukey(r: NDArray[np.float64], k: NDArray[np.float64]) -> float:
     return float(np.mean(1.0 - (1.0 - u**2) ** 3))
 
 
+def _view_rays(
+    points_camera: NDArray[np.float64],
+    sigma: NDArray[np.float64],
+    kernel_sigmas: float,
+    min_kernel: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Distances (N,) [m] of the view points (N, 3) from the camera centre, their unit ray
+    directions (N, 3) and Tukey kernels (N,) [m] from their depth noise ``sigma`` (N,)."""
+    q = np.asarray(points_camera, dtype=float)
+    ray_len = np.linalg.norm(q, axis=1)
+    dirs = q / np.maximum(ray_len, 1e-9)[:, None]
+    k = np.maximum(kernel_sigmas * np.asarray(sigma, dtype=float), min_kernel)
+    return ray_len, dirs, k
+
+
 def ray_refine(
     model: ObjectModel,
     points_camera: NDArray[np.float64],
@@ -115,10 +130,7 @@ def ray_refine(
         Tukey loss of :func:`ray_cost`).
     """
     scene = _raycaster(model)
-    q = np.asarray(points_camera, dtype=float)
-    ray_len = np.linalg.norm(q, axis=1)
-    dirs = q / np.maximum(ray_len, 1e-9)[:, None]
-    k = np.maximum(kernel_sigmas * np.asarray(sigma, dtype=float), min_kernel)
+    ray_len, dirs, k = _view_rays(points_camera, sigma, kernel_sigmas, min_kernel)
     T = np.array(T_camera_object, dtype=float)
     best: tuple[float, NDArray[np.float64]] | None = None
     for i in range(iterations + 1):
@@ -178,9 +190,6 @@ def ray_cost(
     """Mean Tukey loss in [0, 1] of the view's depths against the posed mesh along each ray:
     0 when every measured depth is where the model says, 1 for a ray that misses the model or
     is more than the kernel off. Lower is better."""
-    q = np.asarray(points_camera, dtype=float)
-    ray_len = np.linalg.norm(q, axis=1)
-    t_hit, _ = _cast(_raycaster(model), q / np.maximum(ray_len, 1e-9)[:, None], T_camera_object)
-    return _tukey(
-        t_hit - ray_len, np.maximum(kernel_sigmas * np.asarray(sigma, dtype=float), min_kernel)
-    )
+    ray_len, dirs, k = _view_rays(points_camera, sigma, kernel_sigmas, min_kernel)
+    t_hit, _ = _cast(_raycaster(model), dirs, T_camera_object)
+    return _tukey(t_hit - ray_len, k)
