@@ -7,7 +7,7 @@ import pytest
 
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.objects.primitives import cuboid
-from mobigrasp.perception.pose_refine import ray_cost, ray_refine
+from mobigrasp.perception.pose_refine import ray_cost, ray_costs, ray_refine, ray_refine_many
 from mobigrasp.perception.pose_scoring import _model_data, noise_sigma
 
 COEFF = 0.0037  # ZED2 HD720: sigma_z = COEFF z^2
@@ -120,3 +120,40 @@ def test_a_pose_off_the_view_is_kept_and_costs_the_most(box: ObjectModel) -> Non
     T_ref, cost = ray_refine(box, q, away, sigma)
     assert np.array_equal(T_ref, away)
     assert cost == pytest.approx(1.0)
+
+
+def test_rays_that_miss_pull_the_model_back_over_the_view(box: ObjectModel) -> None:
+    """Started 2 cm off, a quarter to two fifths of the rays miss the model and carry no depth
+    residual; their sideways pull brings every start back, without it most stay millimetres
+    off."""
+    pulled, free = [], []
+    for seed in range(6):
+        T = _pose(1.5, 0.7 * seed)
+        q = _view(box, T, noise=False, seed=seed)
+        sigma = noise_sigma(q[:, 2], COEFF)
+        start = _nudged(T, 0.02, 0.0)
+        assert ray_cost(box, q, start, sigma) > 0.2  # many rays miss
+        pulled.append(_add_s(box, ray_refine(box, q, start, sigma, iterations=10)[0], T))
+        free.append(
+            _add_s(box, ray_refine(box, q, start, sigma, iterations=10, miss_sigma=0.0)[0], T)
+        )
+    assert max(pulled) < 0.0005, pulled
+    assert np.mean(free) > 0.002, free
+
+
+def test_many_starts_are_refined_each_as_alone(box: ObjectModel) -> None:
+    T = _pose(1.4, 0.3)
+    q = _view(box, T, noise=True, seed=3)
+    sigma = noise_sigma(q[:, 2], COEFF)
+    starts = np.stack([_nudged(T, 0.004 * k, np.radians(2.0 * k)) for k in range(4)])
+    starts[3, :3, 3] += [0.5, 0.0, 0.0]  # one start off the view: kept, cost 1
+    Ts, costs = ray_refine_many(box, q, starts, sigma)
+    assert Ts.shape == (4, 4, 4) and costs.shape == (4,)
+    for S, T_many, c_many in zip(starts, Ts, costs):
+        T_one, c_one = ray_refine(box, q, S, sigma)
+        np.testing.assert_allclose(T_many, T_one, atol=1e-9)
+        assert c_many == pytest.approx(c_one, abs=1e-12)
+    np.testing.assert_array_equal(Ts[3], starts[3])
+    assert costs[3] == pytest.approx(1.0)
+    np.testing.assert_allclose(ray_costs(box, q, Ts, sigma), costs, atol=1e-12)
+    assert all(ray_cost(box, q, S, sigma) >= c for S, c in zip(starts, costs))

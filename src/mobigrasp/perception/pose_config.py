@@ -37,7 +37,7 @@ class PoseConfig:
     violation_points: int = field(default=300, metadata=bounds(10, 100000))
     coarse_violation_points: int = field(default=300, metadata=bounds(10, 100000))
     violation_candidates: int = field(default=720, metadata=bounds(1, 720))
-    refine_candidates: int = field(default=6, metadata=bounds(1, 100))
+    refine_candidates: int = field(default=5, metadata=bounds(1, 100))
     yaw_alternates: int = field(default=2, metadata=bounds(0, 8))  # more yaws per pose
     icp_points: int = field(default=300, metadata=bounds(10, 10**6))
     check_points: int = field(default=400, metadata=bounds(10, 10**6))  # ranking the ICP results
@@ -51,8 +51,10 @@ class PoseConfig:
     ray_iterations: int = field(default=4, metadata=bounds(0, 100))
     ray_points: int = field(default=300, metadata=bounds(10, 10**6))
     ray_kernel_sigmas: float = field(default=3.0, metadata=bounds(0.5, 100.0))
+    # rays that miss the posed model pull it sideways with this sigma [m] (0: no pull)
+    ray_miss_sigma: float = field(default=0.003, metadata=bounds(0.0, 1.0))
     # the best ICP results refined along the rays; the best explanation of the depths wins
-    ray_candidates: int = field(default=2, metadata=bounds(0, 100))
+    ray_candidates: int = field(default=6, metadata=bounds(0, 100))
     ray_violation_weight: float = field(default=0.5, metadata=bounds(0.0, 100.0))
     # acceptance (both presets)
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))

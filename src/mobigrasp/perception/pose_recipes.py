@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from mobigrasp.perception.frame import RGBDFrame
 from mobigrasp.perception.pose_config import PoseConfig
-from mobigrasp.perception.pose_refine import ray_refine
+from mobigrasp.perception.pose_refine import ray_refine_many
 from mobigrasp.perception.pose_scoring import (
     _inverse,
     _ModelData,
@@ -224,32 +224,40 @@ def _refine(
             f"of {len(starts)} starts: the view does not look like this object"
         )
     Ts = np.stack(refined)
-    # same criterion as the coarse search, with exact distances on more points, all at once
-    Ti = _inverse(Ts)
-    d, _ = data.tree.query(check @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3])
-    cost = np.minimum(d, cfg.search_truncation).mean(axis=1)
-    cost += cfg.search_truncation * violation(Ts)
-    results = [(float(c), T) for c, T in zip(cost, Ts)]
-    results.sort(key=lambda r: r[0])
     if cfg.ray_iterations == 0 or cfg.ray_candidates == 0:
-        return results[0][1], "ok"
-    # the best few along the camera rays; the one whose depths best explain the view wins
+        return Ts[np.argmin(_nearest_cost(data, Ts, check, cfg, violation))], "ok"
+    if cfg.ray_candidates < len(Ts):  # the best few by the coarse search's criterion
+        keep = np.argsort(_nearest_cost(data, Ts, check, cfg, violation), kind="stable")
+        Ts = Ts[keep[: cfg.ray_candidates]]
+    # refined along the camera rays; the one whose depths best explain the view wins
     view = _subsample(pts, cfg.ray_points, rng)
     sig = noise_sigma(view[:, 2], cfg.depth_noise_coeff)
-    out = [
-        ray_refine(
-            data.model,
-            view,
-            T,
-            sig,
-            iterations=cfg.ray_iterations,
-            kernel_sigmas=cfg.ray_kernel_sigmas,
-        )
-        for _, T in results[: cfg.ray_candidates]
-    ]
-    poses = np.stack([T for T, _ in out])
-    ray = np.array([c for _, c in out]) + cfg.ray_violation_weight * violation(poses)
+    poses, ray = ray_refine_many(
+        data.model,
+        view,
+        Ts,
+        sig,
+        iterations=cfg.ray_iterations,
+        kernel_sigmas=cfg.ray_kernel_sigmas,
+        miss_sigma=cfg.ray_miss_sigma,
+    )
+    ray = ray + cfg.ray_violation_weight * violation(poses)
     return poses[int(np.argmin(ray))], "ok"
+
+
+def _nearest_cost(
+    data: _ModelData,
+    Ts: NDArray[np.float64],
+    check: NDArray[np.float64],
+    cfg: PoseConfig,
+    violation: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+) -> NDArray[np.float64]:
+    """The coarse search's criterion (K,) for the poses (K, 4, 4), with exact distances of the
+    view points ``check`` to the model: truncated mean distance plus free-space violation."""
+    Ti = _inverse(Ts)
+    d, _ = data.tree.query(check @ np.swapaxes(Ti[:, :3, :3], 1, 2) + Ti[:, None, :3, 3])
+    cost: NDArray[np.float64] = np.minimum(d, cfg.search_truncation).mean(axis=1)
+    return cost + cfg.search_truncation * violation(Ts)
 
 
 # --- thesis recipe -----------------------------------------------------------------------------
