@@ -213,7 +213,8 @@ def _highest_parallel(
         if abs(float(n @ n0)) < np.cos(np.radians(cfg.max_parallel_deg)):
             continue
         inl = np.abs(p @ n + d) < w
-        ext = np.percentile(p[inl], 98, axis=0) - np.percentile(p[inl], 2, axis=0)
+        q = p[inl][:: max(1, int(inl.sum()) // 4000)]  # the extent from a regular subsample
+        ext = np.percentile(q, 98, axis=0) - np.percentile(q, 2, axis=0)
         f = float(inl.mean())
         if f >= cfg.min_support_fraction and np.linalg.norm(ext) >= cfg.min_support_extent:
             return n, d, f  # a support is wide: a box's top is not a table
@@ -276,29 +277,26 @@ def _over_support(
     x = np.cross([0.0, 1.0, 0.0], z)
     x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.array([1.0, 0.0, 0.0])
     y = np.cross(z, x)
-    flat = np.nan_to_num(cloud, nan=0.0).reshape(-1, 3)
-    uv = np.floor(flat @ (np.stack([x, y], axis=1) / cfg.support_cell)).astype(np.int64)
-    on_plane = (np.abs(h) < cfg.plane_threshold).ravel()
-    if not on_plane.any():
+    axes = np.stack([x, y], axis=1) / cfg.support_cell
+    flat = cloud.reshape(-1, 3)
+    on_plane = np.flatnonzero(np.abs(h).ravel() < cfg.plane_threshold)  # no NaN: h is finite
+    if len(on_plane) == 0:
         return np.zeros(n + 1, bool)
-    lo = uv[on_plane].min(axis=0) - 2
-    hi = uv[on_plane].max(axis=0) + 3
+    ij = np.floor(flat[on_plane] @ axes).astype(np.int64)
+    lo = ij.min(axis=0) - 2
+    hi = ij.max(axis=0) + 3
+    ij -= lo
     grid = np.zeros(hi - lo, bool)
-    ij = uv[on_plane] - lo
     grid[ij[:, 0], ij[:, 1]] = True
     grid = ndimage.binary_dilation(grid, np.ones((3, 3), bool))
-
-    def share(sel: NDArray[np.bool_], support: NDArray[np.bool_]) -> NDArray[np.float64]:
-        """(n + 1,) the share of each component's ``sel`` cells over ``support``."""
-        lab = labels.ravel()[sel]
-        cells = uv[sel] - lo
-        inside = np.all((cells >= 0) & (cells < support.shape), axis=1)
-        ok = np.zeros(len(cells), bool)
-        ok[inside] = support[cells[inside, 0], cells[inside, 1]]
-        tot = np.bincount(lab, minlength=n + 1)
-        return np.bincount(lab, weights=ok, minlength=n + 1) / np.maximum(tot, 1)
-
-    return share((core & (h <= cfg.max_base_height)).ravel(), grid) >= 0.5
+    base = np.flatnonzero((core & (h <= cfg.max_base_height)).ravel())
+    lab = labels.ravel()[base]
+    cells = np.floor(np.nan_to_num(flat[base], nan=0.0) @ axes).astype(np.int64) - lo
+    inside = np.all((cells >= 0) & (cells < grid.shape), axis=1)
+    ok = np.zeros(len(cells), bool)
+    ok[inside] = grid[cells[inside, 0], cells[inside, 1]]
+    tot = np.bincount(lab, minlength=n + 1)
+    return np.bincount(lab, weights=ok, minlength=n + 1) / np.maximum(tot, 1) >= 0.5
 
 
 def _attach_floating(
@@ -317,13 +315,21 @@ def _attach_floating(
     n = len(grounded) - 1
     if grounded[1:].all():
         return labels
-    ground_lab = np.where(grounded[labels], labels, 0)
-    near = ndimage.grey_dilation(ground_lab, size=(5, 5))
     lab_flat = labels.ravel()
-    xyz = np.nan_to_num(cloud, nan=0.0).reshape(-1, 3).astype(np.float64)
-    cnt = np.maximum(np.bincount(lab_flat, minlength=n + 1), 1)
-    cent = np.stack([np.bincount(lab_flat, xyz[:, i], n + 1) for i in range(3)], 1) / cnt[:, None]
+    on = np.flatnonzero(lab_flat)  # the components' cells only: most of the grid is table
+    lab_on = lab_flat[on]
+    xyz = np.nan_to_num(cloud.reshape(-1, 3)[on], nan=0.0).astype(np.float64)
+    cnt = np.maximum(np.bincount(lab_on, minlength=n + 1), 1)
+    cent = np.stack([np.bincount(lab_on, xyz[:, i], n + 1) for i in range(3)], 1) / cnt[:, None]
     cent = plane.project(cent)  # projection is affine: the centroid's is the projected centroid
+    # grounded labels spread 2 cells, only around the floating components
+    rows, cols = np.nonzero(~grounded[labels] & (labels > 0))
+    r0, r1 = max(int(rows.min()) - 2, 0), int(rows.max()) + 3
+    c0, c1 = max(int(cols.min()) - 2, 0), int(cols.max()) + 3
+    box = labels[r0:r1, c0:c1]
+    near_box = ndimage.grey_dilation(np.where(grounded[box], box, 0), size=(5, 5))
+    near = np.zeros_like(labels)
+    near[r0:r1, c0:c1] = near_box
     out = labels.copy()
     for lab in np.flatnonzero(~grounded[1:]) + 1:
         sel = labels == lab
