@@ -10,10 +10,11 @@
   plus the share of the model that would hide surfaces the camera sees (all hypotheses in one
   vectorised pass). The best few (two resting poses, two yaws each, then the other resting
   poses) are refined by point-to-plane ICP with a Tukey kernel scaled to the stereo noise at
-  the view's depth, registering the partial view into the model. The best two are then
-  refined along the camera rays (:mod:`mobigrasp.perception.pose_refine`: the residual is the
-  depth difference along each pixel's ray, the stereo camera's own noise model), and the one
-  whose depths best explain the view, hiding nothing the camera sees, wins. Symmetric objects
+  the view's depth, registering the partial view into the model. All of them are then
+  refined along the camera rays at once (:mod:`mobigrasp.perception.pose_refine`: the residual
+  is the depth difference along each pixel's ray, the stereo camera's own noise model, and a
+  ray that misses the model pulls it back over the view), and the one whose depths best
+  explain the view, hiding nothing the camera sees, wins. Symmetric objects
   skip the yaw search about their axis. Without a plane, the hypotheses are the 24 axis
   permutations of the principal axes.
 

@@ -198,8 +198,10 @@ def _refine(
     violation: Callable[[NDArray[np.float64]], NDArray[np.float64]],
 ) -> tuple[NDArray[np.float64] | None, str]:
     """Each start refined by point-to-plane ICP (Open3D, Tukey kernel scaled to the depth
-    noise, the partial view registered into the model); the one with the smallest truncated
-    distance plus free-space violation wins and is refined along the camera rays."""
+    noise, the partial view registered into the model), then all of them (at most
+    ``ray_candidates``, the best by truncated distance plus free-space violation) along the
+    camera rays; the one whose depths best explain the view, plus half its free-space
+    violation, wins."""
     import open3d as o3d
 
     reg = o3d.pipelines.registration
