@@ -9,8 +9,8 @@ compete on how well the posed model explains the measured depths along the camer
 (:func:`~mobigrasp.perception.pose_refine.ray_cost`: the stereo noise model, so that 5-15 mm
 of noise per pixel at 1.3-2 m does not drown the difference between a cylinder's arc and a
 box's face; rays that miss a too-small model count as outliers) plus the free-space violation
-(a too-large model hides the table), weighted by the size cue. When no candidate's pose is
-accepted the segment is ``unknown``.
+(a too-large model hides the table), times ``1 + (1 - size cue)^2``. When no candidate's pose
+is accepted the segment is ``unknown``.
 """
 
 from __future__ import annotations
@@ -181,7 +181,10 @@ def identify(
         T = est.T_camera_object.matrix
         cost = ray_cost(m, view, T, sigma, kernel_sigmas=pcfg.ray_kernel_sigmas)
         cost += pcfg.ray_violation_weight * est.free_space  # measured by the estimate's check
-        cost *= 2.0 - sizes[m.name]  # a poor size fit counts against the candidate
+        # a poor size fit counts against the candidate, quadratically: a cue of 0.9 adds 1 %,
+        # one of 0.5 adds 25 % (linearly, the right object's near-miss cue lost it to
+        # look-alikes with a perfect cue: docs/perception.md)
+        cost *= 1.0 + (1.0 - sizes[m.name]) ** 2
         reasons[m.name] += f", ray cost {cost:.3f}"
         if best is None or cost < best[0]:
             best = (cost, est)
