@@ -160,6 +160,7 @@ def ray_refine_many(
     """
     scene = _raycaster(model)
     ray_len, dirs, k = _view_rays(points_camera, sigma, kernel_sigmas, min_kernel)
+    q = np.asarray(points_camera, dtype=float)
     T = np.array(T_camera_object, dtype=float).reshape(-1, 4, 4)
     best_T, best_cost = T.copy(), np.full(len(T), np.inf)
     active = np.ones(len(T), bool)
@@ -178,7 +179,6 @@ def ray_refine_many(
         A, b, c = _depth_equations(r, normals, dirs, t_hit, k, kernel_sigmas, use)
         miss = ~np.isfinite(r)
         if miss_sigma > 0 and miss.any():
-            q = dirs * ray_len[:, None]  # the view points, camera frame
             _add_silhouette(A, b, c, scene, T[active], q, dirs, miss, miss_sigma, miss_gate)
         x = _solve(A, b)
         turn, shift = np.linalg.norm(x[:, :3], axis=1), np.linalg.norm(x[:, 3:], axis=1)
