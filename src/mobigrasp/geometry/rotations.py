@@ -59,7 +59,8 @@ def axis_angle_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
 
 
 def matrix_from_axis_angle(rotvec: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrix (3, 3) of a rotation vector (3,) [rad] (axis times angle)."""
+    """Rotation matrix (3, 3) of a rotation vector (3,) [rad] (axis times angle); (K, 3, 3) of
+    rotation vectors (K, 3)."""
     return Rotation.from_rotvec(np.asarray(rotvec, dtype=float)).as_matrix()
 
 

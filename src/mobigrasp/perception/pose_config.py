@@ -53,9 +53,9 @@ class PoseConfig:
     ray_kernel_sigmas: float = field(default=3.0, metadata=bounds(0.5, 100.0))
     # rays that miss the posed model pull it sideways with this sigma [m] (0: no pull)
     ray_miss_sigma: float = field(default=0.003, metadata=bounds(0.0, 1.0))
-    # at most this many ICP results refined along the rays (6: all of the 5 ICP results);
-    # the best explanation of the depths wins
-    ray_candidates: int = field(default=6, metadata=bounds(0, 100))
+    # at most this many ICP results refined along the rays (the best by distance; the default,
+    # refine_candidates, refines them all); the best explanation of the depths wins
+    ray_candidates: int = field(default=5, metadata=bounds(0, 100))
     ray_violation_weight: float = field(default=0.5, metadata=bounds(0.0, 100.0))
     # acceptance (both presets)
     inlier_distance: float = field(default=0.01, metadata=bounds(1e-4, 1.0))

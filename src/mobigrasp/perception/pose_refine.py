@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mobigrasp.geometry.rotations import matrix_from_axis_angle
 from mobigrasp.objects.model import ObjectModel
 
 __all__ = ["ray_cost", "ray_costs", "ray_refine", "ray_refine_many"]
@@ -49,16 +50,6 @@ def _raycaster(model: ObjectModel) -> Any:
         _SCENES.clear()
     _SCENES[id(model)] = (model, scene)
     return scene
-
-
-def _rotation(w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation matrix of the rotation vector ``w`` (3,) [rad] (Rodrigues)."""
-    a = float(np.linalg.norm(w))
-    if a < 1e-12:
-        return np.eye(3)
-    k = w / a
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(a) * K + (1.0 - np.cos(a)) * (K @ K)
 
 
 def _cast(
@@ -185,11 +176,10 @@ def ray_refine_many(
         x[:, :3] *= np.minimum(1.0, max_step[0] / np.maximum(turn, 1e-12))[:, None]
         x[:, 3:] *= np.minimum(1.0, max_step[1] / np.maximum(shift, 1e-12))[:, None]
         go &= np.isfinite(x).all(axis=1)
-        for j in np.flatnonzero(go):  # rotation about the hit points' centroid, then shift
-            Rd = _rotation(x[j, :3])
-            Tj = T[idx[j]]
-            Tj[:3, :3] = Rd @ Tj[:3, :3]
-            Tj[:3, 3] = Rd @ (Tj[:3, 3] - c[j]) + c[j] + x[j, 3:]
+        g = np.flatnonzero(go)  # each turns about its hit points' centroid, then shifts
+        Rd, moved = matrix_from_axis_angle(x[g, :3]), idx[g]
+        T[moved, :3, :3] = Rd @ T[moved, :3, :3]
+        T[moved, :3, 3] = np.einsum("gij,gj->gi", Rd, T[moved, :3, 3] - c[g]) + c[g] + x[g, 3:]
         go &= ~((turn < tolerance) & (shift < 0.1 * tolerance))
         active[idx[~go]] = False
         if not active.any():
