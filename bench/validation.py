@@ -122,7 +122,7 @@ def throughput(model, grasps: GraspSet, trials: int, out: list[dict], repeats: i
                 "repeats": repeats,
                 "value": round(rates[name], 1),
                 "sim_seconds_per_wall_second": round(sim / wall, 1),
-                "mean_success": round(float(res.sim_success.mean()), 3),
+                "mean_success": round(float(np.nanmean(res.sim_success)), 3),  # tested only
             },
             out,
         )
@@ -156,7 +156,8 @@ def agreement(models, n_good: int, n_bad: int, trials: int, out: list[dict]) -> 
         t = time.perf_counter()
         grasps = scored_grasps(model, n_good, n_bad, seed=0)
         res = validate_grasps(model, grasps, cfg, seed=0)
-        q, s = grasps.quality, res.sim_success
+        tested = np.isfinite(res.sim_success)  # untested grasps (NaN) carry no evidence
+        q, s = grasps.quality[tested], res.sim_success[tested]
         q_all.append(q)
         s_all.append(s)
         rho = spearmanr(q, s).statistic if np.ptp(q) > 0 and np.ptp(s) > 0 else float("nan")
@@ -165,6 +166,7 @@ def agreement(models, n_good: int, n_bad: int, trials: int, out: list[dict]) -> 
                 "measure": "quality_vs_success",
                 "object": model.name,
                 "grasps": len(grasps),
+                "tested": int(tested.sum()),
                 "trials_per_grasp": trials,
                 "auc": round(auc(q, s >= 0.5), 3),
                 "spearman": round(float(rho), 3),

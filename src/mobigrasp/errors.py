@@ -30,6 +30,7 @@ __all__ = [
     "UnitsError",
     "UnknownFrameError",
     "UnknownObjectError",
+    "UntestedGraspsError",
 ]
 
 
@@ -113,6 +114,12 @@ class SafetyError(PlanningError):
 
 class SimulationError(MobigraspError):
     """The simulation was asked for something it cannot do (unknown camera mode, bad scene, ...)."""
+
+
+class UntestedGraspsError(SimulationError):
+    """Physics validation could not test some grasps (the object does not rest on the
+    validation pedestal, is too heavy to try, a width is outside the stroke, the simulation went
+    unstable): they carry no physics evidence and are stored as untested (NaN), not as failures."""
 
 
 class OutputError(MobigraspError):

@@ -19,6 +19,7 @@ from mobigrasp.grasping import (
     rg6,
     working_cloud,
 )
+from mobigrasp.grasping.generate import sweep_clear
 from mobigrasp.grasping.gripper import ParallelJawGripper
 
 CFG = GraspConfig()
@@ -171,8 +172,10 @@ def test_cube_wider_than_the_stroke_is_refused() -> None:
 
 def test_rg6_depth_follows_the_opening() -> None:
     """A 0.12 m wide slab is held with the palm at finger_depth(0.13) = 52 mm behind the pads,
-    not the closed RG6's 80 mm: top-down grasps go as deep as that and no deeper, and a rigid
-    hand with the 80 mm depth picks deeper grasps that the RG6's palm would hit."""
+    not the closed RG6's 80 mm: top-down grasps go no deeper than that, and a rigid hand with
+    the 80 mm depth picks deeper grasps that the RG6's palm would hit. The RG6's links, which
+    pivot 34 mm off the hand's axis, inside the slab's width, and swing down as it closes,
+    stop them sooner: 1 cm below the top (the links clear its edges by a few millimetres)."""
     height = 0.06
     slab = box_model((0.12, 0.04, height), name="slab")
     gripper = rg6()
@@ -191,10 +194,16 @@ def test_rg6_depth_follows_the_opening() -> None:
     palm = float(gripper.finger_depth(0.12 + cfg.clearance))
     assert 0.04 < palm < 0.055
     assert np.all(depth_below_top <= palm + 0.002)
-    assert depth_below_top.max() >= palm - cfg.depth_step - 0.002
+    assert depth_below_top.max() >= cfg.depth_step - 0.002
+    P, _ = working_cloud(slab, gripper, cfg)
+    assert np.all(sweep_clear(P, wide.poses, wide.widths, gripper, cfg))
+    deeper = wide.poses[top].copy()  # a centimetre deeper, the links meet the slab's edges
+    deeper[:, :3, 3] += 0.01 * deeper[:, :3, 0]
+    assert not np.any(sweep_clear(P, deeper, wide.widths[top], gripper, cfg))
 
     rigid = replace(gripper, link_length=0.0, fixed_depth=float(gripper.finger_depth(0.0)))
-    gr = generate_grasps(slab, rigid, cfg, seed=0)
+    # (quality alone: with the table under it, the deepest ones reach below the slab's base)
+    gr = generate_grasps(slab, rigid, replace(cfg, rest_grasps=0), seed=0)
     gr = gr.subset(np.flatnonzero(gr.widths > 0.11))
     hits = [
         hand_boxes(slab.points, T, w, gripper, cfg.clearance, margin=0.002)[1]

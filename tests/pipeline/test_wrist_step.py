@@ -214,7 +214,8 @@ def test_symmetry_and_the_table_shape_the_correction() -> None:
 
 def test_an_injected_localisation_error_is_corrected(pipeline_library: Path) -> None:
     """2 cm / 2 deg added to every base pose from the tags: without the wrist step the
-    medicine box is missed, with it the grasp is smooth."""
+    medicine box is missed or knocked about (held 1 cm off and turned 14 deg), with it the
+    grasp is smooth."""
     exp = ExperimentConfig()
     runs = {
         w: run_trial(
@@ -222,7 +223,7 @@ def test_an_injected_localisation_error_is_corrected(pipeline_library: Path) -> 
         )
         for w in (False, True)
     }
-    assert runs[False]["label"] == "failure", runs[False]["reason"]
+    assert runs[False]["label"] != "smooth", runs[False]["reason"]
     assert runs[True]["label"] == "smooth", runs[True]["reason"]
     w = runs[True]["wrist"]
     assert w["error_before_mm"] > 20 and w["error_after_mm"] < 5 and w["correction_mm"] > 20

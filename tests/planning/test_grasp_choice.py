@@ -163,3 +163,31 @@ def test_a_collision_on_the_approach_rejects_at_the_path_stage(model, table, gra
             scene,
             config=GraspChoiceConfig(max_path_checks=1),
         )
+
+
+def test_a_hand_that_closes_into_the_table_is_refused(model, scene) -> None:
+    """Closing, the RG6's fingertips move forward with the flange held: a top-down grasp
+    whose open fingertips clear the table by 4 mm goes about 4 mm deeper closed on a 10 cm
+    wide object, below the 3 mm clearance. Raised by 5 mm it passes."""
+    from planning_scene import grasp_frame
+
+    g = model.gripper
+    width = 0.10
+    tip = g.pad_length / 2.0
+    poses = [
+        grasp_frame(
+            np.array([0.0, 0.0, -1.0]),
+            np.array([0.0, 1.0, 0.0]),
+            np.array([0.8, 0.0, TABLE_TOP + tip + 0.004 + lift]),
+        )
+        for lift in (0.0, 0.005)
+    ]
+    grasps = GraspSet(
+        np.array(poses), np.full(2, width), np.ones(2), np.full(2, np.nan), "rg6", "base"
+    )
+    shift = float(g.tcp_depth(width) - g.tcp_depth(width + GraspChoiceConfig().width_clearance))
+    assert 0.003 < shift < 0.006
+    choice = choose_grasp(grasps, model, Q_READY, scene)
+    recs = {r.index: r for r in choice.records}
+    assert recs[0].stage == "collision" and recs[0].reason.startswith("closed at the grasp")
+    assert choice.index == 1

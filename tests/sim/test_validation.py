@@ -92,7 +92,8 @@ def test_too_heavy_object_is_reported_without_simulating() -> None:
     result = validate_grasps(brick, grasps, cfg)
     assert result.object_reason is not None and result.object_reason.startswith("too heavy")
     assert "160.0 N" in result.object_reason  # 2 * 0.8 * 100 N
-    assert result.sim_success.tolist() == [0.0] and result.trials == ()
+    # not simulated: untested (NaN, no physics evidence), not a failure
+    assert np.isnan(result.sim_success).all() and result.trials == ()
 
 
 def test_too_heavy_object_also_fails_in_physics() -> None:
@@ -112,11 +113,11 @@ def test_wider_than_the_stroke_is_reported() -> None:
     grasps = GraspSet(np.stack([T, top_grasp(0.07)]), [0.2, 0.05], [0.5, 0.5])
     result = validate_grasps(box, grasps, FAST)
     assert result.reasons[0].startswith("wider than the stroke")
-    assert result.sim_success[0] == 0.0
+    assert np.isnan(result.sim_success[0])  # not simulated: untested
     assert result.sim_success[1] == 1.0
     assert {r.grasp for r in result.trials} == {1}
     nan = validate_grasps(box, GraspSet(T[None], [np.nan], [0.5]), FAST)
-    assert nan.reasons[0].startswith("invalid width") and nan.sim_success[0] == 0.0
+    assert nan.reasons[0].startswith("invalid width") and np.isnan(nan.sim_success[0])
 
 
 def test_same_seed_same_result_other_seed_other_perturbations(can) -> None:

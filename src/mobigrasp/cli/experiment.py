@@ -2,8 +2,9 @@
 
 ``thesis-table``: the bottle, the medicine box and two milk cartons (the second one half full),
 ``--trials`` placements each, our pipeline and the thesis' recipe on the same seeds. ``ycb``:
-the same protocol with the four YCB objects of the default library. Both write ``<name>.md``
-(the table), ``<name>.json`` (summary and every trial) and ``<name>.png`` (a bar chart).
+the same protocol with the four YCB objects of the default library; ``objects``: on any
+library objects, each in its stable resting poses (:mod:`.experiment_objects`). They write
+``<name>.md`` (the table), ``<name>.json`` (summary and every trial) and ``<name>.png``.
 """
 
 from __future__ import annotations
@@ -99,6 +100,9 @@ def register(subparsers: Any) -> None:
         )
         q.add_argument("--json", action="store_true", help="print the summary as JSON")
         q.set_defaults(func=run, experiment_name=name)
+    from mobigrasp.cli import experiment_objects
+
+    experiment_objects.add_parser(sub)
     q = sub.add_parser(
         "sensitivity",
         help="success of ours and the thesis' recipe as the depth noise, the camera's "

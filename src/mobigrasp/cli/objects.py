@@ -117,6 +117,12 @@ def register(subparsers: Any) -> None:
     p = sub.add_parser("grasps", help="generate and store grasps (all objects when no NAME)")
     p.add_argument("names", nargs="*", metavar="NAME")
     _grasp_args(p)
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="generate grasps even for an object heavier than the gripper holds "
+        "(weight > 2 mu F_max), which is refused otherwise",
+    )
     p.set_defaults(func=_grasps)
 
     p = sub.add_parser("export", help="write the thesis' point_cloud_/grasps_<name>.txt")
@@ -334,7 +340,7 @@ def _grasps(args: argparse.Namespace) -> int:
         lib.path(n)  # unknown names fail before any work starts
     _gripper(args.gripper)
     cfg = _grasp_config(args.config)
-    jobs = [(str(lib.root), n, args.gripper, args.num, args.seed, cfg) for n in names]
+    jobs = [(str(lib.root), n, args.gripper, args.num, args.seed, cfg, args.force) for n in names]
     results = run_jobs(grasp_job, jobs, backend=args.backend, desc="grasps")
     return _report(args, lib, results, names)
 
@@ -362,17 +368,23 @@ def _build_defaults(args: argparse.Namespace) -> int:
 def _report(
     args: argparse.Namespace, lib: ObjectLibrary, results: list[dict[str, Any]], names: list[str]
 ) -> int:
-    """Print the summary rows of ``names`` (with per-object errors); 1 when any failed."""
-    errors = {r["name"]: r["error"] for r in results if "error" in r}
+    """Print the summary rows of ``names`` (with per-object errors and the warnings of forced
+    objects); 1 when any failed."""
+    by_name = {r["name"]: r for r in results}
     rows = []
     for n in names:
         row = _row(lib, n) if n in lib else {"name": n}
         row.pop("broken", None)
-        if n in errors:
-            row["error"] = errors[n]
+        row.update({k: v for k, v in by_name.get(n, {}).items() if k in _PASSED_ON})
         rows.append(row)
-    _emit(args, rows, _table([r for r in rows if "kind" in r]))
+    text = _table([r for r in rows if "kind" in r])
+    text += "".join(f"\n{r['name']}: warning: {r['warning']}" for r in rows if "warning" in r)
+    _emit(args, rows, text)
     return _errors(r for r in rows if "error" in r)
+
+
+#: the keys of a job's result that reach the printed rows
+_PASSED_ON = ("error", "forced", "warning")
 
 
 def _grasp_config(path: Path | None) -> dict[str, Any] | None:

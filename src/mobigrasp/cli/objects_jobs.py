@@ -3,6 +3,10 @@
 Each job is a top-level function of plain arguments (picklable for the process pool and Ray)
 that opens the library itself and returns a summary dict; a MobigraspError inside a job is
 returned as ``{"error": ...}`` so one bad object does not hide the others' results.
+
+An object heavier than the gripper holds at its maximum grip force (``mass g > 2 mu F_max``,
+:func:`mobigrasp.grasping.gripper.check_payload`) gets no grasps unless forced; a forced one
+gets its grasps and a ``warning`` that names the numbers.
 """
 
 from __future__ import annotations
@@ -39,18 +43,28 @@ def grasp_job(
     num: int | None,
     seed: int,
     config: dict[str, Any] | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Generate grasps of ``gripper_name`` for library object ``name`` and store them.
 
     ``config`` is a GraspConfig mapping (a TOML table); ``num`` overrides its ``num_selected``.
+    An object too heavy for the gripper is refused (``error``) unless ``force``, which
+    generates its grasps and returns ``forced: True`` and the refusal as ``warning``.
     """
-    from mobigrasp.grasping.gripper import get_gripper
+    from mobigrasp.grasping.gripper import check_payload, get_gripper
 
+    warning = None
     try:
         lib = ObjectLibrary(root)
         model = lib.load(name)
         gripper = get_gripper(gripper_name)
         check_fits(model, gripper)
+        try:
+            check_payload(model, gripper)
+        except GraspError as e:
+            if not force:
+                raise GraspError(f"{e}; pass --force to generate its grasps anyway") from None
+            warning = f"{e}; generated its grasps anyway (--force)"
         from mobigrasp.config import from_mapping
 
         overrides = {} if num is None else {"num_selected": num}
@@ -72,7 +86,10 @@ def grasp_job(
                 "requested": num,
             },
         )
-        return {"name": name, "gripper": gripper_name, "grasps": len(grasps)}
+        out: dict[str, Any] = {"name": name, "gripper": gripper_name, "grasps": len(grasps)}
+        if warning is not None:
+            out.update(forced=True, warning=warning)
+        return out
     except MobigraspError as e:
         return {"name": name, "gripper": gripper_name, "error": f"{type(e).__name__}: {e}"}
 

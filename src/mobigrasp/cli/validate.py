@@ -4,6 +4,11 @@ Every stored grasp of each object (all objects when no NAME is given) is execute
 RG6 in MuJoCo: approach, close, lift, shake, ``--trials`` times under small pose and friction
 perturbations. The success rate is stored back into the object's grasp file as ``sim_success``.
 Objects run in parallel (``--backend local|ray|serial``) with a progress bar on stderr.
+
+A grasp that could not be tested (the object does not rest on the validation pedestal, is too
+heavy to try, the grasp's width is outside the stroke, every trial went unstable) is stored as
+untested (NaN, as if never validated), never as a failure, and its object is reported as an
+error (``UntestedGraspsError``, exit status 1) after the other objects have run.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from typing import Any
 
 from mobigrasp.cli.args import positive_int
 from mobigrasp.cli.args import seed as seed_arg
-from mobigrasp.errors import LibraryError, MobigraspError
+from mobigrasp.errors import LibraryError, MobigraspError, UntestedGraspsError
 
 __all__ = ["add_parser", "validate_job"]
 
@@ -82,7 +87,9 @@ def validate_job(
     (``progress``: a bar over its grasps on stderr).
 
     Returns the result's summary plus ``stored``; a MobigraspError is returned as
-    ``{"name": ..., "error": ...}`` so one bad object does not hide the others.
+    ``{"name": ..., "error": ...}`` so one bad object does not hide the others. Grasps that
+    could not be tested are stored as NaN and the summary gets the ``error`` of
+    :class:`~mobigrasp.errors.UntestedGraspsError` too.
     """
     import numpy as np
 
@@ -106,10 +113,16 @@ def validate_job(
             "config": dataclasses.asdict(config),
             "seed": seed,
             "validated": len(index),
+            "untested": int(len(index) - result.tested.sum()),
             "object_reason": result.object_reason or "",
         }
         lib.save_grasps(name, grasps.with_sim_success(sim), provenance)
-        return {"name": name, **result.summary(), "stored": True}
+        out = {"name": name, **result.summary(), "stored": True}
+        try:
+            result.check_tested()
+        except UntestedGraspsError as e:  # stored as untested; the object still fails
+            out["error"] = f"{type(e).__name__}: {e}"
+        return out
     except MobigraspError as e:
         return {"name": name, "error": f"{type(e).__name__}: {e}"}
 
@@ -138,16 +151,21 @@ def _run(args: argparse.Namespace) -> int:
         print(json.dumps({"library": str(lib.root), "results": results}, indent=2))
     else:
         for r in results:
+            if "stored" in r:  # an error names the object's reason itself
+                print(_line(r, with_reason="error" not in r))
             if "error" in r:
                 print(f"{r['name']}: error: {r['error']}")
-                continue
-            mean = r["mean_success"]
-            line = (
-                f"{r['name']}: {r['grasps']} grasps, {r['trials']} trials, mean success "
-                f"{'n/a' if mean is None else f'{mean:.2f}'}, held at least once "
-                f"{r['held_any']}/{r['grasps']} ({r['wall_time']:.1f} s)"
-            )
-            if r["object_reason"]:
-                line += f" -- {r['object_reason']}"
-            print(line)
     return 1 if failed else 0
+
+
+def _line(r: dict[str, Any], with_reason: bool = True) -> str:
+    """One object's text summary (``with_reason``: and why it could not be validated)."""
+    mean = r["mean_success"]
+    line = (
+        f"{r['name']}: {r['grasps']} grasps, {r['tested']} tested, {r['trials']} trials, mean "
+        f"success {'n/a' if mean is None else f'{mean:.2f}'}, held at least once "
+        f"{r['held_any']}/{r['tested']} ({r['wall_time']:.1f} s)"
+    )
+    if with_reason and r["object_reason"]:
+        line += f" -- {r['object_reason']}"
+    return line

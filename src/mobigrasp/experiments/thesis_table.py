@@ -22,7 +22,7 @@ import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -136,6 +136,9 @@ class TrialSpec:
         wrist: the pipeline runs its wrist step (look from the pre-grasp, then grasp).
         loc_error: (offset [m], yaw [deg]) added to every base pose from the tags, in a
             direction drawn from the seed (the localisation stress test); (0, 0): none.
+        resting: ``upright`` (as modelled, the thesis' protocol) or ``stable``: one of the
+            object's resting poses on a plane, drawn with their probabilities (a flat box
+            lies flat, a can may lie on its side).
     """
 
     row: str
@@ -147,6 +150,7 @@ class TrialSpec:
     preset: str
     wrist: bool = False
     loc_error: tuple[float, float] = (0.0, 0.0)
+    resting: Literal["upright", "stable"] = "upright"
 
     @property
     def variant(self) -> str:
@@ -206,17 +210,26 @@ def trial_specs(
 
 
 def _placement(
-    model: Any, rng: np.random.Generator, table: Any, region: tuple[float, float, float, float]
+    model: Any,
+    rng: np.random.Generator,
+    table: Any,
+    region: tuple[float, float, float, float],
+    resting: str = "upright",
 ) -> np.ndarray:
-    """T_world_object (4, 4): upright, heading uniform, position uniform in ``region``."""
+    """T_world_object (4, 4): upright (or in a resting pose drawn with its probability, for
+    ``resting="stable"``), heading uniform, footprint centre uniform in ``region``."""
     x = rng.uniform(region[0], region[1])
     y = rng.uniform(region[2], region[3])
     yaw = rng.uniform(-np.pi, np.pi)
+    T_rest = np.eye(4)
+    if resting == "stable":
+        rest = model.rest_poses()
+        T_rest = np.asarray(rest.T[rng.choice(len(rest.T), p=rest.prob / rest.prob.sum())])
     c, s = np.cos(yaw), np.sin(yaw)
-    v = np.asarray(model.vertices)
+    v = np.asarray(model.vertices) @ T_rest[:3, :3].T
     centre = 0.5 * (v[:, :2].min(axis=0) + v[:, :2].max(axis=0))
     T = np.eye(4)
-    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ T_rest[:3, :3]
     T[:2, 3] = np.array([table.center[0] + x, table.center[1] + y]) - T[:2, :2] @ centre
     T[2, 3] = table.height - float(v[:, 2].min()) + 0.001
     return T
@@ -265,7 +278,7 @@ def trial_scene(
             ),
         )
     rng = np.random.default_rng(spec.seed)
-    T = _placement(sim_model, rng, table, experiment.region)
+    T = _placement(sim_model, rng, table, experiment.region, spec.resting)
     return scene, sim_model, T
 
 
@@ -301,6 +314,7 @@ def run_trial(
         "variant": spec.variant,
         "wrist_step": spec.wrist,
         "loc_error": list(spec.loc_error),
+        "resting": spec.resting,
         "placement_T_world_object": T.tolist(),
         "robot_start": list(scene.robot_pose),
         "config": to_mapping(config),

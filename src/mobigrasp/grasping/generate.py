@@ -20,6 +20,7 @@ from mobigrasp.errors import GraspError
 from mobigrasp.grasping.grasp_config import GraspConfig
 from mobigrasp.grasping.grasp_set import GraspSet
 from mobigrasp.grasping.gripper import ParallelJawGripper
+from mobigrasp.grasping.hand_boxes import HAND_PARTS, hand_boxes, hand_lowest
 from mobigrasp.grasping.hand_search import HandEvaluation, evaluate_hands
 from mobigrasp.grasping.local_frames import hand_rotations, local_frames, voxel_cloud
 from mobigrasp.grasping.nms import non_maximum_suppression
@@ -28,7 +29,13 @@ from mobigrasp.parallel import Backend, run_jobs
 if TYPE_CHECKING:  # grasping works on any model with points, normals and a mesh
     from mobigrasp.objects.model import ObjectModel
 
-__all__ = ["generate_grasps", "generate_grasps_many", "working_cloud"]
+__all__ = [
+    "generate_grasps",
+    "generate_grasps_many",
+    "sweep_clear",
+    "usable_at_rest",
+    "working_cloud",
+]
 
 
 def _max_gap(gripper: ParallelJawGripper) -> float:
@@ -156,7 +163,13 @@ def generate_grasps(
     per_seed = R.shape[1]
     R = R.reshape(-1, 3, 3)
     origins = np.repeat(P[seeds], per_seed, axis=0)
+    rests = _rest_poses(model, cfg)
+    if len(rests):
+        o_rest, R_rest = _vertical_hands(P, N, rests, gripper, cfg, rng)
+        origins, R = np.concatenate([origins, o_rest]), np.concatenate([R, R_rest])
     depths = cfg.depth_step * (1.0 + np.arange(cfg.num_depths, dtype=np.float64))
+    if 0.0 < cfg.shallow_depth < depths[0]:
+        depths = np.concatenate([[cfg.shallow_depth], depths])
     ev = evaluate_hands(P, N, origins, R, depths, gripper, cfg, rng)
     if ev.counts["valid"] == 0:
         raise GraspError(_explain(model, gripper, cfg, ev))
@@ -168,20 +181,191 @@ def generate_grasps(
     poses[:, :3, :3] = R[ci]
     poses[:, :3, 3] = ev.centres[ci, di]
     poses[:, 3, 3] = 1.0
-    keep = non_maximum_suppression(
-        poses,
-        q,
-        translation=cfg.nms_translation,
-        rotation=cfg.nms_rotation,
-        max_keep=cfg.num_selected,
-    )
+    widths = ev.widths[ci, di]
+    if len(rests):
+        # a grasp the table allows in some resting pose wins its neighbourhood over a
+        # better-scored one it does not: the deeper twin of a top-down grasp on a 2 cm tool
+        usable = usable_at_rest(poses, widths, gripper, rests, cfg)
+        keep = non_maximum_suppression(
+            poses,
+            q + usable.any(axis=1),
+            translation=cfg.nms_translation,
+            rotation=cfg.nms_rotation,
+        )
+        keep = keep[sweep_clear(P, poses[keep], widths[keep], gripper, cfg, tree=tree)]
+        keep = keep[_select_for_rests(usable[keep], cfg.num_selected, cfg.rest_grasps)]
+        keep = keep[np.argsort(-q[keep], kind="stable")]
+    else:
+        keep = non_maximum_suppression(
+            poses, q, translation=cfg.nms_translation, rotation=cfg.nms_rotation
+        )
+        keep = keep[sweep_clear(P, poses[keep], widths[keep], gripper, cfg, tree=tree)]
+        keep = keep[: cfg.num_selected]
+    if len(keep) == 0:
+        raise GraspError(
+            f"object '{model.name}': every grasp that fits the {gripper.name} stroke would hit "
+            "the object with the gripper's linkage while it closes"
+        )
     return GraspSet(
         poses[keep],
-        ev.widths[ci[keep], di[keep]],
+        widths[keep],
         q[keep],
         np.full(len(keep), np.nan),
         gripper.name,
     )
+
+
+def sweep_clear(
+    points: NDArray[np.float64],
+    poses: NDArray[np.float64],
+    widths: NDArray[np.float64],
+    gripper: ParallelJawGripper,
+    config: GraspConfig,
+    *,
+    tree: cKDTree | None = None,
+) -> NDArray[np.bool_]:
+    """(N,) whether the hand's brackets and links stay clear of the cloud ``points``
+    (M, 3) while it closes: at the opening ``width + sweep_clearance`` (where the approach
+    ends), halfway, and at ``width``, the flange held where the approach left it (the RG6's
+    fingertips move forward as it closes). The finger boxes are the search's own test
+    (:func:`~mobigrasp.grasping.hand_search.evaluate_hands`); the links sweep inwards, and on
+    a concave object (a drill's grip under its body) they meet what the fingers miss. Boxes
+    are shrunk by ``collision_margin`` / 2: a point on a face is a touch, not a collision."""
+    n = len(poses)
+    ok = np.ones(n, dtype=bool)
+    if n == 0 or gripper.link_length == 0.0:  # a rigid hand has no linkage to sweep
+        return ok
+    # the body does not move while the hand closes: the search's palm test covers it
+    parts = [k for k, part in enumerate(HAND_PARTS) if part in ("bracket", "linkage")]
+    P = np.asarray(points, dtype=float)
+    tree = tree if tree is not None else cKDTree(P)
+    w = np.asarray(widths, dtype=float)
+    w_open = np.clip(w + config.sweep_clearance, gripper.min_width, gripper.max_width)
+    boxes = []
+    for frac in (0.0, 0.5, 1.0):
+        opening = w_open + frac * (np.clip(w, gripper.min_width, gripper.max_width) - w_open)
+        G = np.array(poses, dtype=float, copy=True)
+        forward = gripper.tcp_depth(opening) - gripper.tcp_depth(w_open)
+        G[:, :3, 3] += forward[:, None] * G[:, :3, 0]
+        c, R, h = hand_boxes(gripper, G, opening)
+        boxes.append((c[:, parts], R[:, parts], h[:, parts] - config.collision_margin / 2.0))
+    c = np.concatenate([b[0] for b in boxes], axis=1)  # (N, 3 * parts, 3)
+    R = np.concatenate([b[1] for b in boxes], axis=1)
+    h = np.concatenate([b[2] for b in boxes], axis=1)
+    # only the cloud points near a box can be in it: one ball per hand, then exact tests
+    centre = c.mean(axis=1)
+    radius = np.max(np.linalg.norm(c - centre[:, None], axis=2) + np.linalg.norm(h, axis=2), 1)
+    near = tree.query_ball_point(centre, radius)
+    for i, idx in enumerate(near):
+        if not idx:
+            continue
+        loc = np.einsum("pji,pmj->pmi", R[i], P[idx][None] - c[i][:, None, :])
+        ok[i] = not np.any(np.all(np.abs(loc) <= h[i][:, None, :], axis=-1))
+    return ok
+
+
+def _rest_poses(model: ObjectModel, cfg: GraspConfig) -> NDArray[np.float64]:
+    """(K, 4, 4) T_rest_object of the model's resting poses at least ``rest_min_prob`` likely,
+    and the pose as modelled; none without a mesh (a partial cloud) or with ``rest_grasps = 0``."""
+    if cfg.rest_grasps == 0 or len(model.faces) == 0:
+        return np.zeros((0, 4, 4))
+    rest = model.rest_poses()
+    T = np.asarray(rest.T[rest.prob >= cfg.rest_min_prob], dtype=float)
+    # the pose as modelled (upright, the thesis' protocol) always counts, likely or not
+    upright = np.eye(4)
+    upright[2, 3] = -float(np.min(np.asarray(model.vertices)[:, 2]))
+    if not np.any(np.einsum("kij,ij->k", T[:, :3, :3], upright[:3, :3]) > 3.0 - 1e-3):
+        T = np.concatenate([upright[None], T])
+    return T
+
+
+def _vertical_hands(
+    P: NDArray[np.float64],
+    N: NDArray[np.float64],
+    T_rest_object: NDArray[np.float64],
+    gripper: ParallelJawGripper,
+    cfg: GraspConfig,
+    rng: np.random.Generator,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Hands straight down onto the object in each resting pose: (C, 3) origins and (C, 3, 3)
+    rotations, object frame. Seeds are ``rest_seeds`` cloud points facing up in that pose;
+    each gets ``rest_closing`` closing directions about the vertical. The surface's own
+    frames tilt the approach near edges, and on an object a couple of centimetres tall a tilt
+    of a few degrees puts a fingertip into the table."""
+    origins, rots = [], []
+    psi = np.arange(cfg.rest_closing) * np.pi / max(cfg.rest_closing, 1)
+    for T in T_rest_object:
+        up = T[2, :3]  # the plane's z in the object frame
+        top = np.flatnonzero(N @ up > 0.7)
+        if len(top) == 0:
+            continue
+        pick = np.sort(rng.choice(top, size=min(cfg.rest_seeds, len(top)), replace=False))
+        # on a low object the first depth would put the fingertips into the table: start the
+        # line higher, so that the shallowest centre leaves them table_clearance + 2 mm
+        # above it (the closing moves them forward, see usable_at_rest)
+        height = P[pick] @ up + T[2, 3]
+        lowest = cfg.table_clearance + 0.002 + gripper.pad_length / 2.0 + cfg.shallow_depth
+        o = P[pick] + np.maximum(0.0, lowest - height)[:, None] * up
+        x = -up
+        a = np.cross(x, [1.0, 0.0, 0.0] if abs(x[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(x, a)
+        z = np.cos(psi)[:, None] * a + np.sin(psi)[:, None] * b  # hand axes (J, 3)
+        y = np.cross(z, x)
+        R = np.stack([np.broadcast_to(x, z.shape), y, z], axis=-1)  # (J, 3, 3) columns
+        origins.append(np.repeat(o, len(R), axis=0))
+        rots.append(np.tile(R, (len(pick), 1, 1)))
+    if not origins:
+        return np.zeros((0, 3)), np.zeros((0, 3, 3))
+    return np.concatenate(origins), np.concatenate(rots)
+
+
+def usable_at_rest(
+    poses: NDArray[np.float64],
+    widths: NDArray[np.float64],
+    gripper: ParallelJawGripper,
+    T_rest_object: NDArray[np.float64],
+    config: GraspConfig,
+) -> NDArray[np.bool_]:
+    """(N, K) whether grasp n (object frame) can be used with the object in resting pose k:
+    the hand open to ``width + clearance``, and closed to ``width`` with the flange where
+    it was, keeps every box ``table_clearance`` above the plane, and its approach is no
+    steeper upwards than ``rest_max_approach_z``."""
+    n, k = len(poses), len(T_rest_object)
+    if n == 0 or k == 0:
+        return np.zeros((n, k), dtype=bool)
+    opening = np.clip(widths + config.clearance, gripper.min_width, gripper.max_width)
+    closed = np.clip(widths, gripper.min_width, gripper.max_width)
+    G = np.einsum("kij,njl->knil", T_rest_object, poses).reshape(-1, 4, 4)
+    # closing, the RG6's fingertips move forward: the flange stays, the centre goes deeper
+    G_closed = G.copy()
+    shift = np.tile(gripper.tcp_depth(closed) - gripper.tcp_depth(opening), k)
+    G_closed[:, :3, 3] += shift[:, None] * G[:, :3, 0]
+    low = np.minimum(
+        hand_lowest(gripper, G, np.tile(opening, k)),
+        hand_lowest(gripper, G_closed, np.tile(closed, k)),
+    ).reshape(k, n)
+    up = G[:, 2, 0].reshape(k, n)
+    return ((low >= config.table_clearance) & (up <= config.rest_max_approach_z)).T
+
+
+def _select_for_rests(usable: NDArray[np.bool_], total: int, per_rest: int) -> NDArray[np.int64]:
+    """Rows of ``usable`` (N, K), best first, to keep: first, in order, each grasp that some
+    resting pose still needs (fewer than ``per_rest`` kept for it), then the first of the rest
+    that are usable in some pose, then any, up to ``total``; in their original order."""
+    n = len(usable)
+    chosen = np.zeros(n, dtype=bool)
+    need = np.full(usable.shape[1], per_rest)
+    for i in range(n):
+        if chosen.sum() >= total or not need.any():
+            break
+        if np.any(usable[i] & (need > 0)):
+            chosen[i] = True
+            need -= usable[i]
+    for pool in (usable.any(axis=1), np.ones(n, dtype=bool)):
+        free = np.flatnonzero(pool & ~chosen)[: max(0, total - int(chosen.sum()))]
+        chosen[free] = True
+    return np.flatnonzero(chosen)
 
 
 def _generate_job(

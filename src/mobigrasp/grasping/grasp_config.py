@@ -27,6 +27,9 @@ class GraspConfig:
         num_depths: centre depths tried along the approach, ``depth_step`` apart, starting one
             step below the seed point; the grasp keeps every depth that passes, NMS decides.
         depth_step: [m] spacing of those depths.
+        shallow_depth: [m] one more depth, this far below the seed point (0: none): a
+            top-down grasp on an object lower than the pads (a 2 cm tool) has its centre
+            less than a step below the top, or its fingertips would reach the table.
         friction: Coulomb coefficient of the antipodal check; friction cone half-angle
             ``atan(friction)``.
         clearance: [m] the fingers open to the object width plus this (must fit the stroke).
@@ -49,6 +52,25 @@ class GraspConfig:
         nms_translation: [m] two grasps closer than this in position ...
         nms_rotation: [rad] ... and this in orientation (up to the 180 deg flip about the
             approach) are the same grasp; the better one is kept.
+        min_object_width: [m] no grasp holds less than this between the pads. The RG6's pads
+            are parallel and 8.4 mm apart with the links straight (theta = 0); the datasheet's
+            0 mm closes them past that, onto each other, with no room to squeeze an object.
+        rest_grasps: [count] for each of the model's resting poses on a table (at least
+            ``rest_min_prob`` likely), at least this many of the kept grasps (where that many
+            exist) are usable with the object resting so: every box of the open hand
+            ``table_clearance`` above the table and the approach not steeper upwards than
+            ``rest_max_approach_z``. 0 keeps the best ``num_selected`` by quality alone,
+            which for a flat object are mostly grasps across its height that a table makes
+            impossible (docs/grasping.md).
+        rest_min_prob: resting poses less likely than this get no share.
+        rest_seeds: for each such resting pose, this many upward-facing cloud points seed
+            hands straight down (besides the ``num_samples`` seeds' own frames), with
+            ``rest_closing`` closing directions each: the top-down grasps a flat object needs.
+        table_clearance: [m] see ``rest_grasps``; above the planner's 3 mm table clearance.
+        rest_max_approach_z: see ``rest_grasps``; the planner's limit (GraspChoiceConfig).
+        sweep_clearance: [m] the hand's brackets and links are checked against the
+            object from this opening beyond its width (where the pipeline's approach ends,
+            its ``width_clearance``) down to the width, as the linkage sweeps inwards.
     """
 
     num_samples: int = field(default=250, metadata=bounds(1, 100_000))
@@ -56,6 +78,7 @@ class GraspConfig:
     num_closing: int = field(default=3, metadata=bounds(1, 16))
     num_depths: int = field(default=7, metadata=bounds(1, 64))
     depth_step: float = field(default=0.01, metadata=bounds(1e-4, 0.1))
+    shallow_depth: float = field(default=0.003, metadata=bounds(0.0, 0.1))
     friction: float = field(default=0.5, metadata=bounds(0.01, 5.0))
     clearance: float = field(default=0.01, metadata=bounds(0.0, 0.1))
     collision_margin: float = field(default=0.002, metadata=bounds(0.0, 0.02))
@@ -71,6 +94,14 @@ class GraspConfig:
     num_selected: int = field(default=200, metadata=bounds(1, 100_000))
     nms_translation: float = field(default=0.01, metadata=bounds(0.0, 1.0))
     nms_rotation: float = field(default=0.35, metadata=bounds(0.0, math.pi))
+    min_object_width: float = field(default=0.0084, metadata=bounds(0.0, 0.1))
+    rest_grasps: int = field(default=40, metadata=bounds(0, 100_000))
+    rest_min_prob: float = field(default=0.02, metadata=bounds(0.0, 1.0))
+    rest_seeds: int = field(default=48, metadata=bounds(0, 10_000))
+    rest_closing: int = field(default=6, metadata=bounds(1, 64))
+    table_clearance: float = field(default=0.004, metadata=bounds(0.0, 0.1))
+    rest_max_approach_z: float = field(default=0.25, metadata=bounds(-1.0, 1.0))
+    sweep_clearance: float = field(default=0.02, metadata=bounds(0.0, 0.2))
 
     @property
     def cone_cos(self) -> float:

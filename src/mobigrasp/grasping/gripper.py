@@ -15,6 +15,7 @@ through its parallelogram linkage; for a GPD hand they are constant.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,7 +23,23 @@ from numpy.typing import ArrayLike, NDArray
 from mobigrasp.config import bounds
 from mobigrasp.errors import ConfigError, GraspError
 
-__all__ = ["GRIPPERS", "HandGeometry", "ParallelJawGripper", "get_gripper", "gpd_hand", "rg6"]
+if TYPE_CHECKING:  # the payload check reads a model's mass and friction only
+    from mobigrasp.objects.model import ObjectModel
+
+__all__ = [
+    "GRAVITY",
+    "GRIPPERS",
+    "HandGeometry",
+    "ParallelJawGripper",
+    "check_payload",
+    "friction_capacity",
+    "get_gripper",
+    "gpd_hand",
+    "payload_shortfall",
+    "rg6",
+]
+
+GRAVITY = 9.81  # [m/s^2]
 
 
 @dataclass(frozen=True)
@@ -185,3 +202,50 @@ def get_gripper(name: str) -> ParallelJawGripper:
         return GRIPPERS[name]()
     except KeyError:
         raise ConfigError(f"unknown gripper {name!r}; known: {', '.join(GRIPPERS)}") from None
+
+
+# --- payload: can the pads hold the object's weight by friction? ------------------------------
+def friction_capacity(mu: float, force: float) -> float:
+    """[N] the largest weight two pads squeezing with ``force`` [N] hold by friction alone, at
+    sliding friction ``mu``: ``2 mu force`` (each pad carries at most ``mu force``)."""
+    return 2.0 * float(mu) * float(force)
+
+
+def payload_shortfall(mass: float, mu: float, force: float, force_name: str = "F") -> str | None:
+    """Why two pads squeezing with ``force`` [N] cannot hold ``mass`` [kg] at sliding friction
+    ``mu``, with the numbers: its weight ``mass g`` exceeds :func:`friction_capacity` (``force``
+    called ``force_name`` in the text). None when they can."""
+    weight = GRAVITY * float(mass)
+    capacity = friction_capacity(mu, force)
+    if weight <= capacity:
+        return None
+    return (
+        f"mass {float(mass):g} kg, weight {weight:.1f} N exceeds the friction capacity "
+        f"2 mu {force_name} = 2 x {float(mu):g} x {float(force):g} N = {capacity:.1f} N"
+    )
+
+
+def grip_force_for(mass: float, mu: float, gripper: ParallelJawGripper, safety: float) -> float:
+    """[N] the grip force that holds ``mass`` [kg] at sliding friction ``mu`` with ``safety``
+    times its weight to spare, ``safety m g / (2 mu)``, within the gripper's force range: a
+    light object is closed on softly (the RG6's 25 N), which turns it less while the fingers
+    close (bench/closing.py)."""
+    needed = float(safety) * GRAVITY * float(mass) / (2.0 * max(float(mu), 1e-6))
+    return float(np.clip(needed, gripper.min_force, gripper.max_force))
+
+
+def check_payload(model: ObjectModel, gripper: ParallelJawGripper) -> None:
+    """Refuse an object heavier than ``gripper`` holds at its maximum grip force.
+
+    Raises:
+        GraspError: ``mass g > 2 mu F_max`` (mu: ``model.physical.friction[0]``); the message
+            names the mass, the weight, mu, F_max and the capacity.
+    """
+    mu = float(model.physical.friction[0])
+    why = payload_shortfall(model.physical.mass, mu, gripper.max_force, "F_max")
+    if why is not None:
+        raise GraspError(
+            f"object {model.name!r} is too heavy for the {gripper.name}: {why} (mu = {mu:g}, the "
+            f"object's sliding friction; F_max = {gripper.max_force:g} N, the {gripper.name}'s "
+            "maximum grip force)"
+        )

@@ -278,7 +278,8 @@ def evaluate_hands(
             if np.any(anti):
                 min_anti = min(min_anti, float(w[anti].min()))
             opening = w + config.clearance
-            fits = anti & (opening <= gripper.max_width + 1e-9) & (w >= gripper.min_width)
+            narrowest = max(gripper.min_width, config.min_object_width)
+            fits = anti & (opening <= gripper.max_width + 1e-9) & (w >= narrowest)
             counts["too_wide"] += int(np.sum(anti & ~fits))
             sel = np.flatnonzero(fits)
             if len(sel) == 0:

@@ -142,7 +142,13 @@ class PipelineConfig:
         motion: grasp choice (``motion.grasp``: rule, width clearance, the straight-line
             approach, lift and retreat in ``motion.grasp.cartesian``) and base placement.
         tcp_offset: [m] constant flange-to-grasp-centre distance; None: the RG6 width curve.
-        grip_force: [N] closing force.
+        grip_force: [N] closing force under ``grip_force_rule = "fixed"``.
+        grip_force_rule: ``weight`` (default): the force that holds the library model's mass
+            ``grip_safety`` times over at its friction, within the gripper's range
+            (:func:`~mobigrasp.grasping.gripper.grip_force_for`: 25 N for most table-top
+            objects); ``fixed``: ``grip_force``. A softer close turns light and curved
+            objects less (bench/closing.py).
+        grip_safety: the weight rule's factor over the object's weight.
         hold_time: [s] the lifted object is held still this long.
         base_tolerance: (position [m], heading [rad]) the base must reach its goal within.
         max_base_moves: at most this many base moves before giving up.
@@ -162,6 +168,10 @@ class PipelineConfig:
     motion: BasePlacementConfig = field(default_factory=_default_motion)
     tcp_offset: float | None = None
     grip_force: float = field(default=60.0, metadata=bounds(1.0, 500.0))
+    grip_force_rule: Literal["fixed", "weight"] = field(
+        default="weight", metadata=choices("fixed", "weight")
+    )
+    grip_safety: float = field(default=4.0, metadata=bounds(1.0, 100.0))
     hold_time: float = field(default=2.0, metadata=bounds(0.0, 60.0))
     base_tolerance: tuple[float, float] = (0.005, 0.005)
     max_base_moves: int = field(default=2, metadata=bounds(0, 10))
@@ -196,6 +206,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "pose": {"method": "thesis"},
         "motion": {"grasp": {"rule": "closest"}},
         "tcp_offset": THESIS_TCP,
+        "grip_force_rule": "fixed",
     },
 }
 

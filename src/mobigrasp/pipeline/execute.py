@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from mobigrasp.errors import PlanningError, SimulationError
 from mobigrasp.geometry import RigidTransform
+from mobigrasp.grasping.gripper import grip_force_for
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception import Detection, RGBDFrame
 from mobigrasp.pipeline.cell import Observer, WristCamera
@@ -153,13 +154,24 @@ class Execution:
         self.hand: dict[str, RigidTransform] = {}
         self.obj: dict[str, RigidTransform] = {}
 
+    @property
+    def grip_force(self) -> float:
+        """[N] the closing force: ``grip_force``, or from the model's weight (the config's
+        ``grip_force_rule``)."""
+        if self.config.grip_force_rule == "fixed" or self.model is None:
+            return self.config.grip_force
+        phys = self.model.physical
+        return grip_force_for(
+            phys.mass, phys.friction[0], self.frames.model.gripper, self.config.grip_safety
+        )
+
     def run(self, plan: MotionPlan, target: Detection, first_frame: RGBDFrame) -> None:
         """Execute ``plan`` on the object ``target`` seen in ``first_frame``."""
         pieces = execution_pieces(plan, stop_at_pregrasp=self.wrist is not None)
         self._play(pieces, "retract", "via point above the pre-grasp")
         with self.timer.stage("open") as d:
-            self.robot.set_gripper(plan.grasp.width_open, self.config.grip_force)
-            d.append(f"{1000 * plan.grasp.width_open:.0f} mm")
+            self.robot.set_gripper(plan.grasp.width_open, self.grip_force)
+            d.append(f"{1000 * plan.grasp.width_open:.0f} mm, grip force {self.grip_force:.0f} N")
         if self.wrist is not None:
             self._play(pieces, "transfer", "to the pre-grasp")
             pieces = self._wrist_step(plan, pieces, target)
@@ -304,7 +316,7 @@ class Execution:
     def _close(self) -> GripReading:
         with self.timer.stage("close") as d:
             try:
-                self.robot.set_gripper(0.0, self.config.grip_force)
+                self.robot.set_gripper(0.0, self.grip_force)
             except SimulationError as e:  # the simulated fingers still settling: go on, the
                 d.append(f"{e}")  # outcome measures what happened; a driver's fault stops
             st = self._state()

@@ -17,6 +17,7 @@ from pathlib import Path
 from mobigrasp.errors import GraspError, LibraryError
 from mobigrasp.grasping import GraspConfig, generate_grasps, get_gripper
 from mobigrasp.grasping.grasp_set import GraspSet
+from mobigrasp.grasping.gripper import check_payload
 from mobigrasp.objects import import_mesh, thesis_object
 from mobigrasp.objects.library import ObjectLibrary
 from mobigrasp.objects.model import ObjectModel
@@ -31,12 +32,25 @@ def _stderr(msg: str) -> None:
 
 
 def build_object(
-    library: ObjectLibrary, model: ObjectModel, *, gripper: str = "rg6", seed: int = 0
+    library: ObjectLibrary,
+    model: ObjectModel,
+    *,
+    gripper: str = "rg6",
+    seed: int = 0,
+    force: bool = False,
 ) -> int:
-    """Store ``model`` (unless stored) and generate its grasps for ``gripper``; their count."""
+    """Store ``model`` (unless stored) and generate its grasps for ``gripper``; their count.
+
+    Raises:
+        GraspError: ``model`` is heavier than ``gripper`` holds at its maximum grip force
+            (:func:`~mobigrasp.grasping.gripper.check_payload`; nothing is stored), unless
+            ``force``; or no grasp was found.
+    """
+    g = get_gripper(gripper)
+    if not force:
+        check_payload(model, g)
     if model.name not in library:
         library.add(model)
-    g = get_gripper(gripper)
     config = GraspConfig()
     grasps = generate_grasps(library.load(model.name), g, config, seed=seed)
     if len(grasps) == 0:

@@ -31,6 +31,8 @@ from scipy.spatial import cKDTree
 
 from mobigrasp.config import bounds
 from mobigrasp.errors import PlanningError
+from mobigrasp.grasping.hand_boxes import HAND_PARTS, box_corners
+from mobigrasp.grasping.hand_boxes import hand_boxes as _hand_boxes
 from mobigrasp.planning.model import PlanningModel
 
 __all__ = [
@@ -40,6 +42,7 @@ __all__ = [
     "check_configurations",
     "check_hand_poses",
     "hand_boxes",
+    "hand_table_reasons",
     "robot_body_box",
     "segment_box_distance",
 ]
@@ -183,103 +186,15 @@ def robot_body_box(model: PlanningModel) -> Box:
     return Box(T, np.array([b.length / 2.0, b.width / 2.0, b.top_height / 2.0]), "base")
 
 
-# The RG6's linkage as built in the simulation (sim/rg6.py, after the RG6's drawings): the
-# driver link pivots in the palm plane, ``_RG6_INSET`` outside the pad's inner face, and ends at
-# the fingertip bracket; the follower link runs parallel, offset by ``_RG6_FOLLOWER_OFFSET`` at
-# ``_RG6_FOLLOWER_DIRECTION`` from the approach axis; both are rods of ``_RG6_LINK_RADIUS``.
-_RG6_INSET = 0.030  # [m]
-_RG6_FOLLOWER_OFFSET = 0.012  # [m]
-_RG6_FOLLOWER_DIRECTION = np.deg2rad(124.0)
-_RG6_LINK_RADIUS = 0.004  # [m]
-_RG6_BRACKET_HALF = 0.004  # [m] half thickness of the bracket along the approach
-#: box index -> part: fingers (pad to palm), palm/body, brackets, linkages (each +y, -y)
-HAND_PARTS = ("finger", "finger", "body", "bracket", "bracket", "linkage", "linkage")
 _FINGERS = [k for k, part in enumerate(HAND_PARTS) if part != "body"]
 
 
 def hand_boxes(
     model: PlanningModel, T_base_grasp: ArrayLike, width: ArrayLike
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The hand as seven oriented boxes per grasp (parts in :data:`HAND_PARTS`).
-
-    0, 1: the fingers (+y, -y): pad thickness, from the palm plane to ``pad_length / 2``
-    beyond the grasp centre (the fingertips); 2: the palm/body from the flange to the palm plane;
-    3, 4: the brackets joining each pad's back to the links; 5, 6: each finger's two parallel
-    links (the parallelogram at the finger angle of ``width``). For a rigid hand
-    (``link_length == 0``) boxes 3 to 6 repeat the fingers. Together they cover every colliding
-    geom of the simulated RG6 (tests/planning/test_sim_geometry.py).
-
-    Args:
-        T_base_grasp: (N, 4, 4) [m] grasp frames.
-        width: (N,) or scalar commanded opening [m].
-
-    Returns:
-        centres (N, 7, 3) [m], rotations (N, 7, 3, 3) (box axes as columns), half extents
-        (N, 7, 3) [m].
-    """
-    g = model.gripper
-    G = np.asarray(T_base_grasp, dtype=float).reshape(-1, 4, 4)
-    n = len(G)
-    w = np.broadcast_to(np.asarray(width, dtype=float).reshape(-1), (n,))
-    fd = g.finger_depth(w)
-    x_tip = g.pad_length / 2.0
-    local_c = np.zeros((n, 7, 3))
-    local_R = np.broadcast_to(np.eye(3), (n, 7, 3, 3)).copy()
-    half = np.zeros((n, 7, 3))
-    zeros = np.zeros(n)
-    for k, side in enumerate((1.0, -1.0)):
-        local_c[:, k] = np.stack(
-            [(x_tip - fd) / 2.0, side * (w / 2.0 + g.finger_thickness / 2.0), zeros], axis=1
-        )
-        half[:, k] = np.stack(
-            [
-                (x_tip + fd) / 2.0,
-                np.full(n, g.finger_thickness / 2.0),
-                np.full(n, g.finger_height / 2.0),
-            ],
-            axis=1,
-        )
-    px, py, pz = g.palm_size
-    local_c[:, 2] = np.stack([-fd - px / 2.0, zeros, zeros], axis=1)
-    half[:, 2] = np.array([px / 2.0, py / 2.0, pz / 2.0])
-    if g.link_length > 0.0:
-        t, r, L = g.finger_thickness, _RG6_LINK_RADIUS, g.link_length
-        theta = np.asarray(g.finger_angle(w), dtype=float)
-        fa = _RG6_FOLLOWER_OFFSET * np.cos(_RG6_FOLLOWER_DIRECTION)  # along the approach
-        fc = _RG6_FOLLOWER_OFFSET * np.sin(_RG6_FOLLOWER_DIRECTION)  # outwards
-        for k, side in enumerate((1.0, -1.0)):
-            local_c[:, 3 + k] = np.stack(
-                [zeros, side * (w / 2.0 + (t + _RG6_INSET) / 2.0), zeros], axis=1
-            )
-            half[:, 3 + k] = [_RG6_BRACKET_HALF, (_RG6_INSET - t) / 2.0, g.finger_height / 2.0]
-            # links from the pivot (palm plane) along u; the follower offset o from the driver
-            u = np.stack([np.cos(theta), side * np.sin(theta), zeros], axis=1)
-            v = np.stack([-side * np.sin(theta), np.cos(theta), zeros], axis=1)
-            a = fa * u[:, 0] + side * fc * u[:, 1]
-            b = fa * v[:, 0] + side * fc * v[:, 1]
-            lo_u, hi_u = np.minimum(a, 0.0) - r, L + np.maximum(a, 0.0) + r
-            lo_v, hi_v = np.minimum(b, 0.0) - r, np.maximum(b, 0.0) + r
-            pivot = np.stack(
-                [-fd, np.full(n, side * (g.width_offset / 2.0 + _RG6_INSET)), zeros], 1
-            )
-            local_c[:, 5 + k] = (
-                pivot + u * ((lo_u + hi_u) / 2.0)[:, None] + v * ((lo_v + hi_v) / 2.0)[:, None]
-            )
-            local_R[:, 5 + k] = np.stack([u, v, np.broadcast_to([0.0, 0.0, 1.0], (n, 3))], axis=2)
-            half[:, 5 + k] = np.stack([(hi_u - lo_u) / 2.0, (hi_v - lo_v) / 2.0, np.full(n, r)], 1)
-    else:
-        local_c[:, 3:5] = local_c[:, 5:7] = local_c[:, 0:2]
-        half[:, 3:5] = half[:, 5:7] = half[:, 0:2]
-    R = G[:, :3, :3]
-    centres = np.einsum("nij,nkj->nki", R, local_c) + G[:, None, :3, 3]
-    rots = np.einsum("nij,nkjl->nkil", R, local_R)
-    return centres, rots, half
-
-
-def _box_corners(c: FloatArray, R: FloatArray, h: FloatArray) -> FloatArray:
-    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
-    local = signs[None] * h[:, None, :]  # (B, 8, 3)
-    return np.einsum("bij,bkj->bki", R, local) + c[:, None, :]
+    """The hand of ``model``'s gripper as seven oriented boxes per grasp frame (N, 4, 4), in
+    their frame (:func:`mobigrasp.grasping.hand_boxes.hand_boxes`)."""
+    return _hand_boxes(model.gripper, T_base_grasp, width)
 
 
 def _boxes_overlap_box(
@@ -374,6 +289,46 @@ def _points_near_segments(
     return hit
 
 
+def _flag_table(
+    reasons: list[str],
+    boxes: tuple[FloatArray, FloatArray, FloatArray],
+    table: Box,
+    cfg: CollisionConfig,
+) -> None:
+    """Exact separating-axis tests of the hands' boxes (N, 7, ...) against the table (a
+    collision), then against the table grown sideways by the xy margin and upwards by the
+    clearance; the first reason of each hand into ``reasons``."""
+    c, R, h = boxes
+    n = len(c)
+    cf, Rf, hf = c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)
+    hits = _boxes_overlap_box(cf, Rf, hf, table, 0.0)
+    _flag(reasons, hits.reshape(n, -1).any(axis=1), "the hand would hit the table")
+    low = _boxes_overlap_box(
+        cf, Rf, hf, _grown(table, cfg.table_xy_margin, cfg.table_clearance), 0.0
+    )
+    _flag(
+        reasons,
+        low.reshape(n, -1).any(axis=1),
+        f"the hand would go below the table top + {cfg.table_clearance * 1e3:.0f} mm",
+    )
+
+
+def hand_table_reasons(
+    model: PlanningModel,
+    T_frame_grasp: ArrayLike,
+    width: ArrayLike,
+    table: Box,
+    config: CollisionConfig | None = None,
+) -> list[str]:
+    """For each grasp frame (N, 4, 4) [m] at commanded widths (N,) [m], "" or why the hand
+    meets the table (``table`` in the grasps' frame, any frame: the test needs no base)."""
+    G = np.asarray(T_frame_grasp, dtype=float).reshape(-1, 4, 4)
+    w = np.broadcast_to(np.asarray(width, dtype=float).reshape(-1), (len(G),))
+    reasons = [""] * len(G)
+    _flag_table(reasons, hand_boxes(model, G, w), table, config or CollisionConfig())
+    return reasons
+
+
 def check_hand_poses(
     model: PlanningModel,
     T_base_grasp: ArrayLike,
@@ -394,25 +349,10 @@ def check_hand_poses(
     w = np.broadcast_to(np.asarray(width, dtype=float).reshape(-1), (n,))
     reasons = [""] * n
     c, R, h = hand_boxes(model, G, w)
-    corners = _box_corners(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(
-        n, -1, 3
-    )
+    corners = box_corners(c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)).reshape(n, -1, 3)
     zmin = corners[..., 2].min(axis=1)
     if scene.table is not None:
-        # exact separating-axis tests of the boxes: against the table (a collision), then
-        # against the table grown sideways by the xy margin and upwards by the clearance
-        cf, Rf, hf = c.reshape(-1, 3), R.reshape(-1, 3, 3), h.reshape(-1, 3)
-        tb = scene.table
-        hits = _boxes_overlap_box(cf, Rf, hf, tb, 0.0)
-        _flag(reasons, hits.reshape(n, -1).any(axis=1), "the hand would hit the table")
-        low = _boxes_overlap_box(
-            cf, Rf, hf, _grown(tb, cfg.table_xy_margin, cfg.table_clearance), 0.0
-        )
-        _flag(
-            reasons,
-            low.reshape(n, -1).any(axis=1),
-            f"the hand would go below the table top + {cfg.table_clearance * 1e3:.0f} mm",
-        )
+        _flag_table(reasons, (c, R, h), scene.table, cfg)
     _flag(reasons, zmin < scene.floor_z + cfg.margin, "the hand would hit the floor")
     body = scene.robot_body if scene.robot_body is not None else robot_body_box(model)
     inside = np.any(body.distance(corners) <= cfg.margin, axis=1) | np.any(

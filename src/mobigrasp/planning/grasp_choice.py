@@ -12,7 +12,8 @@ Rules (``GraspChoiceConfig.rule``):
 Both rules keep only grasps that pass every check, cheapest first, stopping at the first that
 passes: the approach must not point up (approach z <= ``max_approach_z``), the opening
 ``width + width_clearance`` must fit the stroke, grasp and pre-grasp must have IK solutions, the
-hand at the grasp must not collide, and the straight-line approach, lift and retreat must be
+hand at the grasp must not collide, open or closed (closing moves the RG6's fingertips forward
+with the flange held), and the straight-line approach, lift and retreat must be
 followed by IK without a branch flip and without the hand or arm colliding at any step. (The
 thesis took the closest grasp unchecked; checking is the only difference under ``closest``.)
 """
@@ -228,6 +229,19 @@ def choose_grasp(
         full = [""] * n
         for i, r in zip(idx, why):
             full[i] = r and f"at the grasp: {r}"
+        reject(np.array([bool(r) for r in full]), full, "collision")
+    # the hand closed on the object: the flange stays, the RG6's fingertips move forward
+    alive = np.array([r == "" for r in reasons])
+    if alive.any():
+        idx = np.nonzero(alive)[0]
+        closed = np.clip(grasps.widths[idx], g.min_width, g.max_width)
+        G_closed = G[idx].copy()
+        shift = g.tcp_depth(closed) - g.tcp_depth(w_open[idx])
+        G_closed[:, :3, 3] += shift[:, None] * G_closed[:, :3, 0]
+        _, why = check_hand_poses(model, G_closed, closed, scene, cfg.collision)
+        full = [""] * n
+        for i, r in zip(idx, why):
+            full[i] = r and f"closed at the grasp: {r}"
         reject(np.array([bool(r) for r in full]), full, "collision")
     # cost terms
     centre = model.grasp_frames(q0, wcur)[:3, 3]

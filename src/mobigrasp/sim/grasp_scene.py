@@ -168,7 +168,7 @@ def build_grasp_scene(
     spec.modelname = f"validate_{model.name}"
     spec.compiler.degree = False
     apply_options(spec, contact)
-    T_world_object, _ = _pedestal(spec, model)
+    T_world_object, radius = _pedestal(spec, model)
     add_object_body(spec, model, T_world_object, body_name="object", contact=contact, convex=convex)
     target = spec.worldbody.add_body(name="hand_target", mocap=True, pos=[0, 0, 2.0])
     target.add_site(name="hand_target", size=[0.005] * 3, rgba=[0, 1, 0, 0.3])
@@ -197,7 +197,8 @@ def build_grasp_scene(
     if moved > 0.01:
         raise SimulationError(
             f"object {model.name!r} does not rest on the validation pedestal (moved {moved:.3f} m "
-            "while settling); check its centre of mass and that its mesh is watertight"
+            f"while settling on a support of {1000 * radius:.0f} mm radius): it rolls or tips "
+            "there, or its centre of mass or mesh is wrong (check that the mesh is watertight)"
         )
     T_settled = np.eye(4)
     T_settled[:3, :3] = data.xmat[body].reshape(3, 3)

@@ -10,6 +10,13 @@ Each trial (see docs/simulation.md, "RG6 gripper and contact settings"):
    frame in turn, a windowed sine of ``shake_amplitude`` / ``shake_angle``;
 3. success: at the end both pads still touch the object.
 
+A grasp's ``sim_success`` is the fraction of its trials that reached a physical outcome
+(held, missed, dropped, slipped, the pre-grasp pose collides) and held. A grasp that could not
+be tested keeps NaN, "no physics evidence", exactly as a grasp never validated, and is never
+stored as a failure (0): the object does not rest on the pedestal, it is heavier than the
+friction capacity (with ``skip_infeasible``), its width is outside the stroke, or every trial
+went numerically unstable. :meth:`ValidationResult.check_tested` raises for them.
+
 Trials after the first perturb the object's pose (the hand aims at the nominal pose while the
 object sits up to ``position_noise`` / ``angle_noise`` away) and its friction (times
 ``1 +- friction_noise``), drawn from ``np.random.default_rng((seed, grasp, trial))``, so results
@@ -30,9 +37,10 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from mobigrasp.config import bounds
-from mobigrasp.errors import ConfigError, GraspError, SimulationError
+from mobigrasp.errors import ConfigError, GraspError, SimulationError, UntestedGraspsError
+from mobigrasp.grasping import gripper as _gripper
 from mobigrasp.grasping.grasp_set import GraspSet
-from mobigrasp.grasping.gripper import get_gripper
+from mobigrasp.grasping.gripper import get_gripper, payload_shortfall
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.parallel import Backend, run_jobs
 from mobigrasp.sim.grasp_scene import GraspScene, build_grasp_scene
@@ -48,8 +56,9 @@ __all__ = [
     "validate_many",
 ]
 
-GRAVITY = 9.81
 SHAKE_AXES = ("x", "y", "z", "rot x", "rot y", "rot z")
+#: trial reasons that are no physical outcome: such a trial tested nothing
+UNSTABLE = "simulation unstable"
 
 
 @dataclass(frozen=True)
@@ -71,7 +80,8 @@ class ValidationConfig:
         shake_duration: total shake time, split over the six axes and rounded to whole cycles
             of ``shake_frequency`` per axis, at least one (0: no shake).
         gripper: gripper name (only linkage grippers are simulated: ``rg6``).
-        skip_infeasible: report objects heavier than the friction capacity without simulating.
+        skip_infeasible: report objects heavier than the friction capacity without simulating
+            (their grasps stay untested, NaN).
         pedestal_blocks_hand: the pedestal collides with the hand too (physically honest);
             False makes it support the object only, so grasps from below are not penalised.
         contact: solver and contact settings.
@@ -134,7 +144,8 @@ class ValidationResult:
 
     Attributes:
         object_name, gripper: what was validated.
-        grasps: the input grasps with ``sim_success`` filled in (fraction of trials held).
+        grasps: the input grasps with ``sim_success`` filled in: the fraction of the trials
+            with a physical outcome that held; NaN for a grasp that could not be tested.
         reasons: one summary per grasp (``held 5/5``, ``wider than the stroke ...``).
         trials: every trial's record (none for grasps that were not simulated).
         object_reason: why the whole object could not be validated or held (None if fine).
@@ -151,19 +162,52 @@ class ValidationResult:
 
     @property
     def sim_success(self) -> NDArray[np.float64]:
-        """(N,) success rate per grasp in [0, 1]."""
+        """(N,) success rate per grasp in [0, 1]; NaN where the grasp could not be tested."""
         return self.grasps.sim_success
 
+    @property
+    def tested(self) -> NDArray[np.bool_]:
+        """(N,) whether each grasp was tested in physics (its ``sim_success`` is a number)."""
+        return np.isfinite(self.sim_success)
+
+    def check_tested(self) -> None:
+        """Raise when any grasp could not be tested.
+
+        Raises:
+            UntestedGraspsError: naming how many grasps and why (the object's reason, or the
+                grasps' reasons); they are NaN in ``sim_success``, not failures.
+        """
+        untested = np.nonzero(~self.tested)[0]
+        n, k = len(self.grasps), len(untested)
+        if k == 0:
+            return
+        if k == n and self.object_reason is not None:
+            raise UntestedGraspsError(
+                f"object {self.object_name!r} was not validated: {self.object_reason}; its {n} "
+                "grasps are untested (NaN: no physics evidence), not failures"
+            )
+        counts = Counter(self.reasons[i] for i in untested).most_common()
+        why = "; ".join(f"{r} ({c})" for r, c in counts[:3])
+        more = f"; {len(counts) - 3} more reasons" if len(counts) > 3 else ""
+        raise UntestedGraspsError(
+            f"{k} of {n} grasps of {self.object_name!r} could not be tested: {why}{more}; they "
+            "are untested (NaN: no physics evidence), not failures"
+        )
+
     def summary(self) -> dict[str, Any]:
-        """A JSON-friendly summary (no per-trial records)."""
+        """A JSON-friendly summary (no per-trial records); ``mean_success`` over the tested
+        grasps (None when none was)."""
         s = self.sim_success
+        tested = self.tested
         return {
             "object": self.object_name,
             "gripper": self.gripper,
             "grasps": len(self.grasps),
+            "tested": int(np.sum(tested)),
+            "untested": int(np.sum(~tested)),
             "trials": len(self.trials),
-            "mean_success": float(np.mean(s)) if len(s) else None,
-            "held_any": int(np.sum(s > 0)),
+            "mean_success": float(np.mean(s[tested])) if np.any(tested) else None,
+            "held_any": int(np.sum(s[tested] > 0)),
             "object_reason": self.object_reason,
             "reasons": dict(Counter(r.reason for r in self.trials)),
             "wall_time": round(self.wall_time, 3),
@@ -173,15 +217,16 @@ class ValidationResult:
         """Summary plus per-grasp success and reasons and every trial record."""
         return {
             **self.summary(),
-            "sim_success": self.sim_success.tolist(),
+            "sim_success": [None if np.isnan(v) else v for v in self.sim_success.tolist()],
             "grasp_reasons": list(self.reasons),
             "records": [asdict(r) for r in self.trials],
         }
 
 
 def friction_capacity(model: ObjectModel, force: float) -> float:
-    """[N] the largest weight two pads hold by friction alone: ``2 mu force``."""
-    return 2.0 * float(model.physical.friction[0]) * float(force)
+    """[N] the largest weight two pads hold by friction alone: ``2 mu force``, mu the model's
+    sliding friction (:func:`mobigrasp.grasping.gripper.friction_capacity`)."""
+    return _gripper.friction_capacity(model.physical.friction[0], force)
 
 
 def _mocap_path(T: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -292,7 +337,7 @@ class _Trial:
         d.ctrl[s.actuator] = g.min_width
         self._step(self._n(cfg.close_time))
         if self._unstable():
-            return False, "simulation unstable", None, None
+            return False, UNSTABLE, None, None
         left, right = s.pad_contacts(d)
         width_now = float(d.actuator_length[s.actuator])
         if not (left and right):
@@ -318,7 +363,7 @@ class _Trial:
                     return False, f"dropped while shaking ({axis})", None, self._width()
         self._move(np.repeat(T_lift[None], self._n(cfg.hold_time), axis=0))
         if self._unstable():
-            return False, "simulation unstable", None, None
+            return False, UNSTABLE, None, None
         slip = float(
             np.linalg.norm(
                 (np.linalg.inv(self._flange()) @ s.object_pose(d))[:3, 3] - T_hand_obj0[:3, 3]
@@ -373,9 +418,12 @@ def validate_grasps(
 ) -> ValidationResult:
     """Execute every grasp of ``grasps`` (object frame) on ``model`` in physics, ``trials`` times.
 
-    Objects the gripper cannot hold (heavier than its friction capacity, with
-    ``skip_infeasible``) and grasps wider than the stroke are reported in ``object_reason`` /
-    ``reasons`` with success 0, not raised. ``progress`` shows a bar over the grasps (stderr).
+    What could not be tested is reported in ``object_reason`` / ``reasons`` with success NaN
+    (untested), not raised and never 0: an object that does not rest on the pedestal, one the
+    gripper cannot hold (heavier than its friction capacity, with ``skip_infeasible``), grasps
+    whose width is outside the stroke, grasps whose every trial went unstable; call
+    :meth:`ValidationResult.check_tested` to refuse them. ``progress`` shows a bar over the
+    grasps (stderr).
 
     Raises:
         ConfigError: the gripper is unknown or has no MuJoCo model, or the grip force is outside
@@ -406,7 +454,7 @@ def validate_grasps(
             f"{gripper.name!r}; set ValidationConfig.gripper"
         )
     n = len(grasps)
-    success = np.zeros(n)
+    success = np.full(n, np.nan)  # untested until a trial reaches a physical outcome
     reasons = [""] * n
     records: list[TrialRecord] = []
 
@@ -423,14 +471,11 @@ def validate_grasps(
 
     if n == 0:
         return done(None)
-    weight = model.physical.mass * GRAVITY
-    capacity = friction_capacity(model, cfg.grip_force)
+    mu = float(model.physical.friction[0])
+    shortfall = payload_shortfall(model.physical.mass, mu, cfg.grip_force)
     heavy = None
-    if weight > capacity:
-        heavy = (
-            f"too heavy: weight {weight:.1f} N exceeds the friction capacity 2 mu F = "
-            f"{capacity:.1f} N (mu {model.physical.friction[0]}, F {cfg.grip_force} N)"
-        )
+    if shortfall is not None:
+        heavy = f"too heavy: {shortfall} (mu {mu:g}, F {cfg.grip_force:g} N, the grip force)"
         if cfg.skip_infeasible:
             reasons[:] = [heavy] * n
             return done(heavy)
@@ -484,7 +529,8 @@ def validate_grasps(
             )
         scene.set_friction_scale(1.0)
         records.extend(mine)
-        success[i] = np.mean([r.success for r in mine])
+        outcomes = [r.success for r in mine if r.reason != UNSTABLE]
+        success[i] = np.mean(outcomes) if outcomes else np.nan
         reasons[i] = _summarise(mine)
     return done(heavy)
 
