@@ -53,6 +53,10 @@ class BasePlacementConfig:
         margin: clearance [m] kept between base and table when driving.
         w_rotation: metres of travel one radian of base turning counts as.
         max_candidates: full grasp choices run at most (cheapest base motion first).
+        max_feasible: stop after this many base poses that give a feasible plan: the rest
+            need more base travel, and each full choice there costs a transfer plan (0.1 s).
+            Without it, a flat box whose grasps all need a 10 cm base move had 30 of 60
+            base poses feasible and planned for 9-17 s; with 4, under 2 s.
         room: (x_min, x_max, y_min, y_max) [m] of the free floor in the world, or None.
         dt: arm trajectory sample period [s].
     """
@@ -63,6 +67,7 @@ class BasePlacementConfig:
     margin: float = field(default=0.05, metadata=bounds(0.0, 0.5))
     w_rotation: float = field(default=0.2, metadata=bounds(0.0, 10.0))
     max_candidates: int = field(default=60, metadata=bounds(1, 10000))
+    max_feasible: int = field(default=4, metadata=bounds(1, 10000))
     room: tuple[float, float, float, float] | None = None
     dt: float = field(default=0.008, metadata=bounds(1e-4, 0.1))
     grasp: GraspChoiceConfig = field(default_factory=GraspChoiceConfig)
@@ -413,12 +418,12 @@ def plan_motion(
         reach = abs(model.kin.a[1]) + abs(model.kin.a[2]) + float(model.gripper.tcp_depth(0.0))
         near = np.linalg.norm(arm_xy - centre[:2], axis=1) <= reach
         order = [i for i in np.argsort(est, kind="stable") if near[i]]
-        tried = 0
+        tried = feasible = 0
         for i in order:
             w_base = cfg.grasp.w_base
             if best is not None and w_base * est[i] >= best[0]:
                 break  # no cheaper base pose is left
-            if tried >= cfg.max_candidates:
+            if tried >= cfg.max_candidates or feasible >= cfg.max_feasible:
                 break
             tried += 1
             try:
@@ -443,6 +448,7 @@ def plan_motion(
                 if len(errors) < 4:
                     errors.append(f"from base pose {np.round(cands[i], 2).tolist()}: {why}")
                 continue
+            feasible += 1
             travel = path.distance + cfg.w_rotation * path.rotation
             total = choice.cost + w_base * (travel - est[i])
             if best is None or total < best[0]:
