@@ -56,7 +56,13 @@ class _ModelData:
     def stable_poses(self, cfg: PoseConfig) -> NDArray[np.float64]:
         """(K, 4, 4) T_rest_object: the model resting on z = 0 of a plane frame, z up; those
         of probability ``min_stable_probability`` or more, at most ``max_stable_poses`` (the
-        model's stored resting poses, see :mod:`mobigrasp.objects.resting`)."""
+        model's stored resting poses, see :mod:`mobigrasp.objects.resting`).
+
+        A finely faceted round side splits one way of lying into many facet poses, each too
+        unlikely on its own (a puck's 64 rim facets, 0.6 % each, 38 % together): the most
+        probable pose of each such group of alike poses (:func:`_alike_groups`) whose total
+        passes ``min_stable_probability`` is added when no member passes alone, within
+        ``max_stable_poses``. Without it a puck standing on its rim was never posed."""
         if self._stable is None:
             rest = self.model.rest_poses()
             keep = np.flatnonzero(rest.prob >= cfg.min_stable_probability)[: cfg.max_stable_poses]
@@ -65,6 +71,14 @@ class _ModelData:
 
                 self._stable = box_face_poses(self.points)
             else:
+                kept = set(keep.tolist())
+                extra = [
+                    g[0]
+                    for g in _alike_groups(self.points, rest.T, rest.prob)
+                    if not kept.intersection(g)
+                    and float(rest.prob[g].sum()) >= cfg.min_stable_probability
+                ]
+                keep = np.concatenate([keep, extra])[: cfg.max_stable_poses].astype(np.int64)
                 self._stable = rest.T[keep]
         return self._stable
 
@@ -108,6 +122,34 @@ class _ModelData:
             pc.normals = o3d.utility.Vector3dVector(self.normals[idx])
             self._o3d = (max_points, pc)
         return self._o3d[1]
+
+
+def _alike_groups(
+    points: NDArray[np.float64], T: NDArray[np.float64], prob: NDArray[np.float64]
+) -> list[list[int]]:
+    """Indices of the resting poses T (K, 4, 4) grouped by how the model (points (N, 3), object
+    frame) rests in them, most probable first in each group and groups in that order: alike
+    when the height, the footprint's principal extents and the 10/25/50/75/90 % quantiles of
+    the points' heights agree within 2 mm + 2 % (a signature that no turn about the vertical
+    changes)."""
+    sig = []
+    for Tk in T:
+        q = points @ Tk[:3, :3].T + Tk[:3, 3]
+        z = q[:, 2] - q[:, 2].min()
+        f = q[:, :2] - q[:, :2].mean(axis=0)
+        _, _, vt = np.linalg.svd(f, full_matrices=False)
+        e = np.sort(np.ptp(f @ vt.T, axis=0))[::-1]
+        sig.append(np.concatenate([[z.max()], e, np.percentile(z, [10, 25, 50, 75, 90])]))
+    groups: list[list[int]] = []
+    for i in np.argsort(-prob, kind="stable").tolist():
+        for g in groups:
+            ref = sig[g[0]]
+            if np.all(np.abs(sig[i] - ref) < 0.002 + 0.02 * np.abs(ref)):
+                g.append(i)
+                break
+        else:
+            groups.append([i])
+    return groups
 
 
 _CACHE: dict[int, _ModelData] = {}
