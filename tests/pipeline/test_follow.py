@@ -47,3 +47,32 @@ def test_follow_plays_directly_when_on_the_plan() -> None:
     arm = _Arm(plan_q[0].copy())
     follow(arm, [0.0, 1.0], plan_q)
     assert len(arm.calls) == 1
+
+
+class _PushedArm(_Arm):
+    """An arm that a pressing gripper pushes ``push`` rad off every move's end."""
+
+    def __init__(self, q: np.ndarray, push: np.ndarray) -> None:
+        super().__init__(q)
+        self.push = push
+
+    def execute_trajectory(self, times: object, q: object) -> None:
+        super().execute_trajectory(times, q)
+        self.q = self.q + self.push
+
+
+def test_an_offset_left_after_the_resync_fades_out_over_half_a_second() -> None:
+    """A curved object's lift was refused: the fingers, still pressing, left the wrist 6.6 mrad
+    off the start the resync had just brought it to (the robot allows 5)."""
+    t = np.linspace(0.0, 2.0, 21)
+    plan_q = np.zeros((21, 6))
+    plan_q[:, 0] = 0.1 * t
+    push = np.array([0.0, 0.0, 0.0, 0.0066, 0.0, 0.0])
+    arm = _PushedArm(plan_q[0] + 0.02, push)
+    follow(arm, t, plan_q)
+    assert len(arm.calls) == 2  # the resync, then the plan from where the arm was left
+    tt, q = arm.calls[1]
+    np.testing.assert_allclose(q[0], plan_q[0] + push)  # starts at the arm
+    late = tt >= 0.5
+    np.testing.assert_allclose(q[late], plan_q[late])  # then exactly the plan
+    assert np.all(np.abs(np.diff(q[:, 3])) <= 0.0066 / 5 + 1e-12)  # faded, not a jump

@@ -86,14 +86,20 @@ def follow(robot: Any, times: ArrayLike, q: ArrayLike, speed_scale: float = 1.0)
     Contact (closing on a heavy object) or a controller still settling can leave the arm a few
     hundredths of a radian off the planned start, which the robot rightly refuses. The arm is
     first brought to the planned start by a slow straight joint move (<= 0.25 rad/s, far below
-    every UR10 limit), then the trajectory is played as planned.
+    every UR10 limit), then the trajectory is played as planned, from where the arm then is:
+    any offset left fades out linearly over its first 0.5 s.
     """
     q = np.asarray(q, dtype=float)
+    t = np.asarray(times, dtype=float) / speed_scale
     q_now = np.asarray(robot.state().q, dtype=float)
     gap = float(np.max(np.abs(q[0] - q_now)))
     if gap > 1e-3:
         robot.execute_trajectory([0.0, max(0.3, 4.0 * gap) / speed_scale], [q_now, q[0]])
-    robot.execute_trajectory(np.asarray(times, dtype=float) / speed_scale, q)
+        q_now = np.asarray(robot.state().q, dtype=float)
+    # what is left (the fingers still pressing on the object push the arm a few mrad off the
+    # start it was just brought to) fades out over the first half second of the trajectory
+    ramp = np.clip(1.0 - (t - t[0]) / min(0.5, max(t[-1] - t[0], 1e-9)), 0.0, 1.0)
+    robot.execute_trajectory(t, q + ramp[:, None] * (q_now - q[0]))
 
 
 def drive_base(
