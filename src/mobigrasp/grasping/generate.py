@@ -244,9 +244,7 @@ def sweep_clear(
     boxes = []
     for frac in (0.0, 0.5, 1.0):
         opening = w_open + frac * (np.clip(w, gripper.min_width, gripper.max_width) - w_open)
-        G = np.array(poses, dtype=float, copy=True)
-        forward = gripper.tcp_depth(opening) - gripper.tcp_depth(w_open)
-        G[:, :3, 3] += forward[:, None] * G[:, :3, 0]
+        G = gripper.closed_frames(poses, w_open, opening)
         c, R, h = hand_boxes(gripper, G, opening)
         boxes.append((c[:, parts], R[:, parts], h[:, parts] - config.collision_margin / 2.0))
     c = np.concatenate([b[0] for b in boxes], axis=1)  # (N, 3 * parts, 3)
@@ -338,9 +336,7 @@ def usable_at_rest(
     closed = np.clip(widths, gripper.min_width, gripper.max_width)
     G = np.einsum("kij,njl->knil", T_rest_object, poses).reshape(-1, 4, 4)
     # closing, the RG6's fingertips move forward: the flange stays, the centre goes deeper
-    G_closed = G.copy()
-    shift = np.tile(gripper.tcp_depth(closed) - gripper.tcp_depth(opening), k)
-    G_closed[:, :3, 3] += shift[:, None] * G[:, :3, 0]
+    G_closed = gripper.closed_frames(G, np.tile(opening, k), np.tile(closed, k))
     low = np.minimum(
         hand_lowest(gripper, G, np.tile(opening, k)),
         hand_lowest(gripper, G_closed, np.tile(closed, k)),

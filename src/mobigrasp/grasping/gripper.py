@@ -139,6 +139,18 @@ class ParallelJawGripper:
         T[:3, 3] = [-d, 0.0, 0.0]
         return T
 
+    def closed_frames(
+        self, T_frame_grasp: ArrayLike, width_open: ArrayLike, width: ArrayLike
+    ) -> NDArray[np.float64]:
+        """Grasp frames (N, 4, 4) [m] once the hand has gone from ``width_open`` (N,) to
+        ``width`` (N,) [m] with the flange held: the centre moves along the approach by
+        ``tcp_depth(width) - tcp_depth(width_open)`` (forward as the RG6 closes; 0 for a rigid
+        hand). Same frame as ``T_frame_grasp`` (N, 4, 4)."""
+        G = np.array(T_frame_grasp, dtype=float, copy=True).reshape(-1, 4, 4)
+        shift = self.tcp_depth(width) - self.tcp_depth(width_open)
+        G[:, :3, 3] += np.broadcast_to(shift, (len(G),))[:, None] * G[:, :3, 0]
+        return G
+
     def hand_geometry(self, width: float) -> HandGeometry:
         """The equivalent GPD hand at an opening ``width`` (for candidate search)."""
         w = float(self.check_width(width))

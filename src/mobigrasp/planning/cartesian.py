@@ -228,9 +228,7 @@ def plan_grasp_path(
     pre = pregrasp_pose(G, cfg.pregrasp_distance)
     flange = model.flange_targets(line_poses(pre, G, cfg.step, cfg.angle_step), width_open)
     # after closing, the TCP sits at width_closed: lift and retreat keep the flange where it was
-    shift = float(model.gripper.tcp_depth(width_closed) - model.gripper.tcp_depth(width_open))
-    start_c = G.copy()
-    start_c[:3, 3] += shift * G[:3, 0]
+    start_c = model.gripper.closed_frames(G, width_open, width_closed)[0]
     lifted = start_c.copy()
     lifted[2, 3] += cfg.lift_height
     lift_f = model.flange_targets(

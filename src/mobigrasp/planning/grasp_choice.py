@@ -235,9 +235,7 @@ def choose_grasp(
     if alive.any():
         idx = np.nonzero(alive)[0]
         closed = np.clip(grasps.widths[idx], g.min_width, g.max_width)
-        G_closed = G[idx].copy()
-        shift = g.tcp_depth(closed) - g.tcp_depth(w_open[idx])
-        G_closed[:, :3, 3] += shift[:, None] * G_closed[:, :3, 0]
+        G_closed = g.closed_frames(G[idx], w_open[idx], closed)
         _, why = check_hand_poses(model, G_closed, closed, scene, cfg.collision)
         full = [""] * n
         for i, r in zip(idx, why):
