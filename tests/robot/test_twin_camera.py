@@ -40,9 +40,11 @@ def test_the_twin_serves_its_camera_and_its_ur_controller() -> None:
                 cal["T_world_camera"], world.T_world_camera.matrix, atol=1e-9
             )
             assert cal["child"] == "zed2" and cal["table_size"] == [1.2, 0.8, 0.75]
-            # the arm the controller drives is the world's (joints read through the backend)
+            # the arm the controller drives is the world's (joints read through the backend);
+            # the twin steps the physics between the two reads, and the held arm settles by a
+            # few micro-radians in that time
             assert twin.arm is not None
-            np.testing.assert_allclose(twin.arm.joints(), world.robot.q, atol=1e-9)
+            np.testing.assert_allclose(twin.arm.joints(), world.robot.q, atol=1e-4)
             assert twin.healthy(), twin.error
     finally:
         world.close()

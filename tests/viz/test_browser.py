@@ -53,9 +53,19 @@ def page(viewer: Any) -> Iterator[Any]:
             browser.close()
 
 
-def _render(view: Any) -> np.ndarray:
+def _render(view: Any, camera: tuple[Any, Any, float], n: int = 3) -> np.ndarray:
+    """The browser's render of the scene from one fixed ``camera`` (wxyz, position, fov), the
+    per-pixel median of ``n``: on a loaded CI machine two renders of the same scene have come
+    back thousands of pixels apart, so no single render is the reference."""
     client = next(iter(view.server.get_clients().values()))
-    return client.get_render(height=270, width=360, timeout=60.0).astype(np.int16)
+    wxyz, position, fov = camera
+    shots = [
+        client.get_render(
+            height=270, width=360, wxyz=wxyz, position=position, fov=fov, timeout=60.0
+        )
+        for _ in range(n)
+    ]
+    return np.median(np.stack(shots), axis=0).astype(np.int16)
 
 
 def test_the_page_shows_the_cell_and_plans_on_a_click(
@@ -86,12 +96,13 @@ def test_the_page_shows_the_cell_and_plans_on_a_click(
 
     # each layer, hidden, takes its pixels out of the browser's own render: more of them than
     # two renders of the same scene differ by (the grasps drawn from 2.2 m cover about 0.1 %)
-    full = _render(view)
-    noise = int(np.count_nonzero(np.any(np.abs(full - _render(view)) > 30, axis=2)))
+    camera = (np.array(client.camera.wxyz), np.array(client.camera.position), client.camera.fov)
+    full = _render(view, camera)
+    noise = int(np.count_nonzero(np.any(np.abs(full - _render(view, camera)) > 30, axis=2)))
     for layer in ("cloud", "robot", "grasps"):
         view.set_visible(layer, False)
         assert view.acknowledged(timeout=60.0) == 1
-        without = _render(view)
+        without = _render(view, camera)
         view.set_visible(layer, True)
         changed = int(np.count_nonzero(np.any(np.abs(full - without) > 30, axis=2)))
         assert changed >= max(20, 3 * noise), f"hiding {layer} changed {changed} pixels ({noise})"

@@ -148,7 +148,14 @@ class _RealSensePipeline(FrameSourceBase):
     def _close(self) -> None:
         if getattr(self, "_started", False):
             self._started = False
+            self._before_stop()
+            # the align block keeps its last frames; freed after the pipeline stops, they go back
+            # to a stopped sensor's pool (a known librealsense crash), so it goes first
+            self._align = None
             self._pipe.stop()
+
+    def _before_stop(self) -> None:
+        """Quiet the device before the pipeline stops (nothing to do on a live camera)."""
 
 
 class RealSenseSource(_RealSensePipeline):
@@ -244,6 +251,13 @@ class RealSenseBagSource(_RealSensePipeline):
 
     def _ended(self) -> bool:
         return bool(self._playback.current_status() == self._rs.playback_status.stopped)
+
+    def _before_stop(self) -> None:
+        # librealsense's playback thread may still be delivering (always, on a loop) while the
+        # pipeline stops and resets its callbacks: a race that can crash the process; paused,
+        # it delivers nothing
+        if self._playback.current_status() == self._rs.playback_status.playing:
+            self._playback.pause()
 
     def _what(self) -> str:
         return f"RealSense recording {self.path}"
