@@ -6,12 +6,25 @@ the pixels above the plane within a height band, breaks them at depth discontinu
 occluding object's edge cells still count for its size), labels
 connected components on the grid, and brings each component back to full resolution with its
 small holes (missing stereo depth) filled by morphology.
+
+Objects lower than the height band's floor (a 2 cm tool in about 1 cm of stereo noise at 2 m)
+are found on the heights of each grid cell's mean depth (``low_objects``): a cell rises when
+its height exceeds ``noise_sigmas`` times the spread of the support cells' such heights,
+measured in each frame per metre of depth (half as many where its colour is not the
+support's), so the threshold follows the sensor's noise rather than a fixed height; a sample
+over ``min_height`` whose block stays under two such spreads is that pixel's noise. A low
+component's full-resolution mask holds the pixels whose height, of depth averaged over a
+window of a grid cell's size, reaches ``edge_fraction`` of the component's (half that where
+the colour differs): under the half height where a box-filtered step has its edge, so that
+the sides seen below its top count too. Low components of the support's colour stay depth
+noise (``colour``) unless ``low_by_depth``. What stands on the support stands over its wide
+areas (``min_region_fraction``): a robot's link crossing the table's height beside it is none.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +33,7 @@ from mobigrasp.config import bounds, choices
 from mobigrasp.errors import PerceptionError
 from mobigrasp.perception.depth_check import MIN_PLAUSIBLE_DEPTH, describe_depth
 from mobigrasp.perception.frame import RGBDFrame
+from mobigrasp.perception.intrinsics import CameraIntrinsics
 
 __all__ = [
     "Plane",
@@ -140,12 +154,35 @@ class TabletopConfig:
     support_cell: float = field(default=0.04, metadata=bounds(1e-3, 1.0))
     attach_distance: float = field(default=0.15, metadata=bounds(0.0, 2.0))
     min_base_fraction: float = field(default=0.05, metadata=bounds(0.0, 1.0))
+    # what stands over the support stands over its areas (support_cell grid) holding at least
+    # this share of the largest one's cells; 0: over any point at its height (a robot's link
+    # passing the table's height beside it)
+    min_region_fraction: float = field(default=0.1, metadata=bounds(0.0, 1.0))
     max_footprint: float = field(default=0.6, metadata=bounds(0.05, 100.0))
     # colour: low components (under table_like_height) of the support's colour (robust Lab
     # statistics of the plane's cells, lightness weighted half: shadows) are depth noise
     colour: bool = True
     colour_sigmas: float = field(default=6.0, metadata=bounds(0.5, 100.0))
     table_like_height: float = field(default=0.025, metadata=bounds(0.0, 1.0))
+    # low objects (module doc); low_objects = false (and min_region_fraction = 0) is the
+    # segmenter before them. A grid cell's height is that of its block's mean depth; it rises
+    # above noise_sigmas robust standard deviations of the support cells' such heights (per
+    # metre of depth, in each frame; half as many where its colour is not the support's) and
+    # low_min_height [m]; a sample over min_height whose block is under 2 of them is noise. A
+    # component whose 75th percentile of them is under low_object_height [m] and most of
+    # whose cells rise is low: its mask's edge is where depth averaged over 2 (s // 2) + 1
+    # pixels square (grid stride s) reaches edge_fraction of that height and edge_sigmas
+    # noise sigmas (half that where the colour is not the support's), and a depth step whose
+    # near side is such a cell does not break it. low_by_depth: a low component of the
+    # support's colour is an object when over half of its cells rise (right for uncorrelated
+    # noise, the simulation's; a stereo matcher's blobs on a plain table would pass as well)
+    low_objects: bool = True
+    noise_sigmas: float = field(default=4.0, metadata=bounds(1.0, 100.0))
+    low_min_height: float = field(default=0.006, metadata=bounds(0.0, 1.0))
+    low_object_height: float = field(default=0.045, metadata=bounds(0.0, 1.0))
+    edge_fraction: float = field(default=0.25, metadata=bounds(0.05, 0.95))
+    edge_sigmas: float = field(default=3.0, metadata=bounds(0.0, 100.0))
+    low_by_depth: bool = False
     min_area: int = field(default=400, metadata=bounds(1, 10**8))
     close_px: int = field(default=5, metadata=bounds(0, 50))
     seed: int = 0
@@ -386,6 +423,8 @@ def _over_support(
     ij -= lo
     grid = np.zeros(hi - lo, bool)
     grid[ij[:, 0], ij[:, 1]] = True
+    if cfg.min_region_fraction > 0:
+        grid = _wide_areas(grid, cloud, h, plane, axes, lo, cfg)
     grid = ndimage.binary_dilation(grid, np.ones((3, 3), bool))
     base = np.flatnonzero((core & (h <= cfg.max_base_height)).ravel())
     lab = labels.ravel()[base]
@@ -395,6 +434,49 @@ def _over_support(
     ok[inside] = grid[cells[inside, 0], cells[inside, 1]]
     tot = np.bincount(lab, minlength=n + 1)
     return np.bincount(lab, weights=ok, minlength=n + 1) / np.maximum(tot, 1) >= 0.5
+
+
+def _wide_areas(
+    grid: NDArray[np.bool_],
+    cloud: NDArray[np.float32],
+    h: NDArray[np.float64],
+    plane: Plane,
+    axes: NDArray[np.float64],
+    lo: NDArray[np.int64],
+    cfg: TabletopConfig,
+) -> NDArray[np.bool_]:
+    """The cells of the support's top-view ``grid`` (cell ``(floor(p @ axes) - lo)`` of a point
+    p) in its wide areas: its connected regions, joined across gaps of up to 2 cells that no ray
+    is seen through (a board seen at a grazing angle is sampled in stripes) but not across the
+    floor seen past the table's edge, that hold ``min_region_fraction`` of the largest one's
+    cells. What crosses the support's height beside it (a robot's link) is no part of it.
+    ``cloud`` (H', W', 3) [m]: the image grid's points, ``h`` (H', W') [m] their heights
+    (finite)."""
+    from scipy import ndimage
+
+    square = np.ones((3, 3), bool)
+    regions, k = ndimage.label(grid, square)
+    if k <= 1:
+        return grid
+    dilated = ndimage.binary_dilation(grid, square)
+    if ndimage.label(dilated, square)[1] < k:  # some gaps close: only those no ray sees through
+        # the ray to a point p below the plane crosses it at t p, t = -offset / (n . p) in
+        # (0, 1) (the camera is above it); the gaps between the plane's areas are seen inside
+        # the image box of its points (a homography keeps their convex hull)
+        rows = np.flatnonzero((np.abs(h) < cfg.plane_threshold).any(axis=1))
+        cols = np.flatnonzero((np.abs(h) < cfg.plane_threshold).any(axis=0))
+        box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        p = cloud[box][(h[box] < -cfg.max_base_height) & np.isfinite(cloud[box][..., 2])]
+        q = p @ np.column_stack([axes, plane.n]).astype(np.float32)
+        f = q[:, :2] * (np.float32(-plane.offset) / q[:, 2])[:, None] - lo.astype(np.float32)
+        inside = np.all((f >= 0) & (f < grid.shape), axis=1)
+        ij = f[inside].astype(np.int64)  # truncation is the floor of the non-negative
+        through = np.zeros(grid.shape, bool)
+        through[ij[:, 0], ij[:, 1]] = True
+        regions, _ = ndimage.label(grid | (dilated & ~through), square)
+    sizes = np.bincount(regions[grid], minlength=int(regions.max()) + 1)
+    sizes[0] = 0
+    return grid & (sizes >= cfg.min_region_fraction * sizes.max())[regions]
 
 
 def _attach_floating(
@@ -472,24 +554,63 @@ def _structure(
     return (major > cfg.max_footprint) | ((major > 0.3) & (minor < 0.04))
 
 
-def _colour_apart(
-    rgb: NDArray[np.uint8], support: NDArray[np.bool_], cfg: TabletopConfig
-) -> NDArray[np.bool_]:
-    """(H', W') bool: grid cells whose colour is more than ``colour_sigmas`` robust standard
-    deviations from the support's cells (CIE Lab; lightness at half weight, so a shadow on the
-    table is not an object); all True when too little of the support is seen to tell."""
-    if support.sum() < 50:
-        return np.ones(support.shape, bool)
+def _lab(rgb: NDArray[np.uint8]) -> NDArray[np.float32]:
+    """(..., 3) float32 CIE Lab (OpenCV's 8-bit scaling) of an RGB image (..., 3) uint8."""
     import cv2
 
-    lab = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB).astype(np.float32)
+    return cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2LAB).astype(np.float32)
+
+
+def _support_colour(
+    lab: NDArray[np.float32], support: NDArray[np.bool_]
+) -> tuple[NDArray[np.float32], NDArray[np.float64]] | None:
+    """(median, robust spread) (3,) of the support cells' Lab colours (grid ``lab``); None when
+    too little of the support (under 50 cells) is seen to tell."""
+    if support.sum() < 50:
+        return None
     ref = lab[support]
     med = np.median(ref, axis=0)
     # the robust spread, floored by the 8-bit quantisation and mild lighting changes
     spread = np.maximum(1.4826 * np.median(np.abs(ref - med), axis=0), [4.0, 2.0, 2.0])
-    d = (lab - med) / spread
+    return med, spread
+
+
+def _apart(
+    lab: NDArray[np.float32],
+    colour: tuple[NDArray[np.float32], NDArray[np.float64]],
+    cfg: TabletopConfig,
+) -> NDArray[np.bool_]:
+    """(...) bool: Lab colours (..., 3) more than ``colour_sigmas`` robust standard deviations
+    from the support's ``colour`` (lightness at half weight: a shadow on the table is none)."""
+    d = (lab - colour[0]) / colour[1]
     dist2 = 0.25 * d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2
     return dist2 > cfg.colour_sigmas**2  # type: ignore[no-any-return]
+
+
+def _colour_apart(
+    rgb: NDArray[np.uint8], support: NDArray[np.bool_], cfg: TabletopConfig
+) -> NDArray[np.bool_]:
+    """(H', W') bool: grid cells whose colour (grid ``rgb``) differs from the support's cells
+    (:func:`_apart`); all True when too little of the support is seen to tell."""
+    lab = _lab(rgb)
+    colour = _support_colour(lab, support)
+    return np.ones(support.shape, bool) if colour is None else _apart(lab, colour, cfg)
+
+
+def _quantiles(
+    labels: NDArray[np.int32], values: NDArray[np.floating], n: int, q: float
+) -> NDArray[np.float64]:
+    """(n + 1,) the ``q`` quantile (by rank, 0 <= q <= 1) of ``values`` (grid, finite) over the
+    cells of each component of ``labels``; inf for a component without cells."""
+    on = labels.ravel() > 0
+    lab, v = labels.ravel()[on], values.ravel()[on]
+    counts = np.bincount(lab, minlength=n + 1)
+    if len(lab) == 0:
+        return np.full(n + 1, np.inf)
+    ordered = v[np.lexsort((v, lab))]  # each component's cells sorted by value, picked by rank
+    start = np.cumsum(counts) - counts
+    rank = start + (q * np.maximum(counts - 1, 0)).astype(np.int64)
+    return np.where(counts > 0, ordered[np.minimum(rank, len(ordered) - 1)], np.inf)
 
 
 def _table_like(
@@ -498,29 +619,178 @@ def _table_like(
     h: NDArray[np.float64],
     cfg: TabletopConfig,
     n: int,
+    band: tuple[NDArray[np.float64], NDArray[np.bool_], float] | None = None,
+    apart: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.bool_]:
-    """(n + 1,) bool: components lower than ``table_like_height`` (their 90th percentile of
-    height) of which at most a fifth differs from the support's colour (grid ``rgb``): depth
-    noise on the table far from the camera, not a flat object (which differs in colour, or
-    stands higher). All False with ``colour = False``."""
+    """(n + 1,) bool: components of which at most a fifth differs from the support's colour
+    (grid ``rgb``) and that are lower than ``table_like_height`` (their 90th percentile of
+    height): depth noise on the table far from the camera, not a flat object (which differs in
+    colour, or stands higher). With ``band`` (``low_objects``: the grid's heights of averaged
+    depth, finite on the components; the cells that rise over the noise; the noise), also
+    those under ``low_object_height`` on averaged depth of which at most half rises, and with
+    ``low_by_depth`` none of which over half rises. ``apart``: the colour test of the grid's
+    cells, when already made. All False with ``colour = False``."""
     out = np.zeros(n + 1, bool)
     on = labels.ravel() > 0
-    lab, hv = labels.ravel()[on], h.ravel()[on]
+    lab = labels.ravel()[on]
     if not cfg.colour or len(lab) == 0:
         return out
     counts = np.bincount(lab, minlength=n + 1)
-    # each component's 90th percentile of height: its cells sorted by height, picked by rank
-    ordered = hv[np.lexsort((hv, lab))]
-    start = np.cumsum(counts) - counts
-    rank = start + (0.9 * np.maximum(counts - 1, 0)).astype(np.int64)
-    p90 = np.where(counts > 0, ordered[np.minimum(rank, len(ordered) - 1)], np.inf)
-    low = (counts > 0) & (p90 < cfg.table_like_height)
+    low = _quantiles(labels, h, n, 0.9) < cfg.table_like_height
+    if band is not None:
+        risen = np.bincount(lab, weights=band[1].ravel()[on], minlength=n + 1) > 0.5 * counts
+        if cfg.low_by_depth:
+            low &= ~risen
+        low |= ~risen & (_quantiles(labels, band[0], n, 0.75) < cfg.low_object_height)
+    low &= counts > 0
     if not low.any():  # the colour test only for low components: most frames have none
         return out
-    apart = _colour_apart(rgb, np.abs(h) < cfg.plane_threshold, cfg)
+    if apart is None:
+        apart = _colour_apart(rgb, np.abs(h) < cfg.plane_threshold, cfg)
     coloured = np.bincount(lab, weights=apart.ravel()[on], minlength=n + 1)
     out[:] = low & (coloured <= 0.2 * counts)
     return out
+
+
+def _block_mean_depth(depth: NDArray[np.floating], s: int) -> NDArray[np.float32]:
+    """(H', W') float32 [m]: the mean depth of each grid cell's ``s`` x ``s`` block of pixels
+    (rows ``i s .. i s + s - 1``), NaN where any of them has none (at depth edges, out of
+    range: what is averaged there is not one surface)."""
+    import cv2
+
+    H, W = depth.shape
+    Hs, Ws = -(-H // s), -(-W // s)
+    d = np.asarray(depth, np.float32)
+    if (Hs * s, Ws * s) != (H, W):  # partial blocks at the bottom and right: NaN-padded
+        d = np.pad(d, ((0, Hs * s - H), (0, Ws * s - W)), constant_values=np.nan)
+    # an integer shrink with INTER_AREA is the block mean, and a NaN spreads to its block
+    mean = cv2.resize(d, (Ws, Hs), interpolation=cv2.INTER_AREA)
+    return np.asarray(mean, np.float32)
+
+
+def _window_mean_depth(depth: NDArray[np.floating], k: int) -> NDArray[np.float32]:
+    """(H, W) float32 [m]: the mean of the valid depth in the ``k`` x ``k`` window centred on
+    each pixel, NaN where the window has none."""
+    import cv2
+
+    d = np.asarray(depth, np.float32)
+    valid = np.isfinite(d)
+    total = cv2.blur(np.where(valid, d, np.float32(0)), (k, k), borderType=cv2.BORDER_CONSTANT)
+    count = cv2.blur(valid.astype(np.float32), (k, k), borderType=cv2.BORDER_CONSTANT)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / count, np.float32(np.nan))  # type: ignore[no-any-return]
+
+
+def _pixel_heights(
+    plane: Plane, K: CameraIntrinsics, z: NDArray[np.floating], u: NDArray[Any], v: NDArray[Any]
+) -> NDArray[np.float64]:
+    """Heights [m] over ``plane`` of the pixels at columns ``u`` (1, W') and rows ``v`` (H', 1)
+    [px] with depth ``z`` (H', W') [m]; NaN where z is. ``plane.height(K.backproject(u, v,
+    z))`` broadcast, without forming the points: the height is linear in depth along each
+    pixel's ray, its slope the sum of a row's and a column's term (a third of the time)."""
+    n = plane.n
+    slope = (n[0] * (u - K.cx) / K.fx + n[2]) + n[1] * (v - K.cy) / K.fy
+    return np.asarray(z, np.float64) * slope + plane.offset  # type: ignore[no-any-return]
+
+
+def _height_noise(hs: NDArray[np.float64], z: NDArray[np.floating], cfg: TabletopConfig) -> float:
+    """Robust standard deviation [m per m of depth] of the heights ``hs`` (grid [m]) of the
+    support's cells (within ``plane_threshold`` of it) over their depth ``z`` (grid [m]): stereo
+    depth noise grows as z^2 along the ray, so a plane's height noise grows as z. inf when
+    fewer than 50 support cells are seen (no low objects are looked for then)."""
+    with np.errstate(invalid="ignore"):
+        on = (np.abs(hs) < cfg.plane_threshold) & (z > 0)
+    if on.sum() < 50:
+        return float("inf")
+    r = hs[on][::2] / z[on][::2]  # every other cell: as robust, half the sorting
+    return float(1.4826 * np.median(np.abs(r - np.median(r))))
+
+
+def _low_cells(
+    frame: RGBDFrame,
+    plane: Plane,
+    s: int,
+    h: NDArray[np.float64],
+    cfg: TabletopConfig,
+    apart: NDArray[np.bool_] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], float]:
+    """(heights, rises, noise) on the grid of stride ``s``: the heights [m] of the cells'
+    block-mean depth (their samples' ``h`` where a block lacks depth); the cells whose height
+    clears the noise (``noise_sigmas`` times ``noise`` [m per m of depth] at their depth, half
+    as many for the cells ``apart`` from the support in colour, and ``low_min_height``) below
+    ``max_height`` and ``max_depth``; the noise. A cell's block holds its own sample pixel, so
+    a cell that rises has depth of its own."""
+    zs = _block_mean_depth(frame.depth, s)
+    c = (s - 1) / 2.0  # the block's centre pixel
+    u = np.arange(zs.shape[1])[None, :] * s + c
+    v = np.arange(zs.shape[0])[:, None] * s + c
+    hs = _pixel_heights(plane, frame.intrinsics, zs, u, v)
+    noise = _height_noise(hs, zs, cfg)
+    with np.errstate(invalid="ignore"):
+        sigmas = cfg.noise_sigmas if apart is None else np.where(apart, 0.5, 1.0) * cfg.noise_sigmas
+        floor = np.maximum(cfg.low_min_height, sigmas * noise * zs)
+        rises = (hs > floor) & (hs < cfg.max_height) & (zs < cfg.max_depth)
+    return np.where(np.isnan(hs), h, hs), rises, noise
+
+
+def _grid_colour(
+    rgb: NDArray[np.uint8], h: NDArray[np.float64], cfg: TabletopConfig
+) -> tuple[tuple[NDArray[np.float32], NDArray[np.float64]] | None, NDArray[np.bool_]]:
+    """(the support's colour or None, the cells apart from it) of the grid's ``rgb``, the
+    support's cells those within ``plane_threshold`` of heights ``h``: the colour test's
+    (:func:`_colour_apart`), made once for it and for the low components' masks."""
+    lab = _lab(rgb)
+    colour = _support_colour(lab, np.abs(h) < cfg.plane_threshold)
+    return colour, np.ones(h.shape, bool) if colour is None else _apart(lab, colour, cfg)
+
+
+def _low_mask_heights(
+    frame: RGBDFrame,
+    plane: Plane,
+    s: int,
+    box: tuple[int, int, int, int],
+    colour: tuple[NDArray[np.float32], NDArray[np.float64]] | None,
+    cfg: TabletopConfig,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_] | None]:
+    """(heights [m] of depth averaged over a window of a grid cell's size, 2 (s // 2) + 1
+    pixels, odd: as smooth as a cell's block; the pixels unlike the support's ``colour``, or
+    None) of the image box ``(v0, v1, u0, u1)`` [px]."""
+    v0, v1, u0, u1 = box
+    r = s // 2
+    a0, b0 = max(v0 - r, 0), max(u0 - r, 0)
+    zm = _window_mean_depth(frame.depth[a0 : v1 + r, b0 : u1 + r], 2 * r + 1)
+    zm = zm[v0 - a0 : v1 - a0, u0 - b0 : u1 - b0]
+    u, v = np.arange(u0, u1)[None, :], np.arange(v0, v1)[:, None]
+    hm = _pixel_heights(plane, frame.intrinsics, zm, u, v)
+    unlike = None if colour is None else _apart(_lab(frame.rgb[v0:v1, u0:u1]), colour, cfg)
+    return hm, unlike
+
+
+def _low_levels(
+    labels: NDArray[np.int32],
+    heights: NDArray[np.float64],
+    rises: NDArray[np.bool_],
+    noise: float,
+    z: NDArray[np.floating],
+    cfg: TabletopConfig,
+    n: int,
+) -> NDArray[np.float64]:
+    """(n + 1,) [m] the height at which each low component's full-resolution mask has its edge
+    (module doc; ``heights``: the grid's, finite on the components), NaN for the others. A low
+    component has most of its cells rise (``rises``, over the noise): where the noise is too
+    high for that (``noise`` [m per m of depth], at depth ``z``), or the plane is off, the
+    mask is made as for any other."""
+    level = np.full(n + 1, np.nan)
+    if not np.isfinite(noise):
+        return level
+    on = labels.ravel() > 0
+    lab = labels.ravel()[on]
+    risen = np.bincount(lab, weights=rises.ravel()[on], minlength=n + 1)
+    top = _quantiles(labels, heights, n, 0.75)
+    low = (top < cfg.low_object_height) & (risen > 0.5 * np.bincount(lab, minlength=n + 1))
+    z_mid = _quantiles(labels, np.nan_to_num(z, nan=0.0), n, 0.5)[low]
+    level[low] = np.maximum(cfg.edge_fraction * top[low], cfg.edge_sigmas * noise * z_mid)
+    return level
 
 
 def _depth_steps(
@@ -612,7 +882,21 @@ class TabletopSegmenter:
             & (h < cfg.max_height)
             & (np.nan_to_num(z, nan=1e9) < cfg.max_depth)
         )
+        # and what rises above the depth noise, however low (the support's colour and the
+        # cells unlike it; band: heights of averaged depth, the cells that rise, the noise)
+        colour, apart = None, None
+        if cfg.low_objects and cfg.colour:
+            colour, apart = _grid_colour(frame.rgb[::s, ::s], h, cfg)
+        band = _low_cells(frame, plane, s, h, cfg, apart) if cfg.low_objects else None
+        in_band = above.copy()  # what stands in the height band (tall objects' cells)
+        if band is not None:
+            if np.isfinite(band[2]):  # a sample over min_height on a block under 2 noise
+                with np.errstate(invalid="ignore"):  # sigmas is one pixel's noise
+                    above &= band[0] > 2.0 * band[2] * np.nan_to_num(z, nan=0.0)
+            above |= band[1]
         far, near = _depth_steps(z, cfg.depth_jump)
+        if band is not None:  # a low near side risen over the noise hides a mere sliver of the
+            near &= ~band[1] | (band[0] >= cfg.low_object_height)  # table: a 2 cm handle's edge
         # components break at both sides of every step (a thin gripper reaching down is not
         # joined to its arm), but the near side's cells count for the size of the component
         # they border: a 3 cm box far away is mostly edge
@@ -635,10 +919,17 @@ class TabletopSegmenter:
             (sizes >= min_cells)
             & grounded
             & ~_structure(labels, cloud, plane, cfg, n)
-            & ~_table_like(labels, frame.rgb[::s, ::s], h, cfg, n)
+            & ~_table_like(labels, frame.rgb[::s, ::s], h, cfg, n, band, apart)
         )
         if len(keep) == 0:
             return []
+        level = np.full(n + 1, np.nan)  # where a low component's mask has its edge
+        if band is not None:  # of the kept components
+            kept = np.where(np.isin(labels, keep), labels, 0)
+            level = _low_levels(kept, *band, z, cfg, n)
+            # a tall object keeps to the height band: the cells under its floor that rise over
+            # the noise are its foot, where stereo smears the table into it
+            labels[~in_band & ~np.isfinite(level)[labels]] = 0
         if limit is not None:  # largest first, stop once ``limit`` masks are made
             keep = keep[np.argsort(-sizes[keep], kind="stable")]
         # full resolution, inside each component's box: upsample the grid label, grow into
@@ -666,7 +957,14 @@ class TabletopSegmenter:
             z_c = frame.depth[v0:v1, u0:u1]
             vv, uu = np.mgrid[v0:v1, u0:u1]
             hf = plane.height(K.backproject(uu, vv, z_c))
-            candidate = ~np.isfinite(hf) | ((hf > cfg.min_height * 0.5) & (hf < cfg.max_height))
+            low_at, score_at, unlike = cfg.min_height * 0.5, cfg.min_height, None
+            if np.isfinite(level[lab]):  # a low one: heights of averaged depth, to its level
+                hf, unlike = _low_mask_heights(frame, plane, s, (v0, v1, u0, u1), colour, cfg)
+                low_at = score_at = float(level[lab])
+            rise = hf > low_at  # what differs in colour from the table: half as high
+            if unlike is not None:
+                rise |= unlike & (hf > 0.5 * low_at)
+            candidate = ~np.isfinite(hf) | (rise & (hf < cfg.max_height))
             grown = cv2.dilate(m0.astype(np.uint8), grow).astype(bool) & candidate
             crop = cv2.morphologyEx(grown.astype(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
             crop = ndimage.binary_fill_holes(crop)
@@ -678,7 +976,7 @@ class TabletopSegmenter:
             valid = np.isfinite(z_c) & crop
             if valid.sum() < cfg.min_area * 0.25:
                 continue
-            score = float(np.clip((hf[valid] > cfg.min_height).mean(), 0.0, 1.0))
+            score = float(np.clip((hf[valid] > score_at).mean(), 0.0, 1.0))
             mask = np.zeros((H, W), bool)
             mask[v0:v1, u0:u1] = crop
             segments.append(Segment(mask, score, "object", plane=plane))
