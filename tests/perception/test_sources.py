@@ -140,6 +140,7 @@ def test_realsense_recording_loops(recording) -> None:
     ) as src:
         frames = [src.read() for _ in range(7)]
     assert {_index(f) for f in frames} >= {1, 2, 3}
+    assert np.all(np.diff([f.timestamp for f in frames]) > 0)  # still increasing on the next pass
 
 
 def test_realsense_errors_name_the_problem(tmp_path: Path, monkeypatch) -> None:

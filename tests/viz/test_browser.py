@@ -94,15 +94,24 @@ def test_the_page_shows_the_cell_and_plans_on_a_click(
     scene = img[:, : int(560 * 0.4)]  # left of the panel: the 3-D canvas
     assert np.mean(np.any(scene < 235, axis=2)) > 0.2  # far from the empty white canvas
 
-    # each layer, hidden, takes its pixels out of the browser's own render: more of them than
-    # two renders of the same scene differ by (the grasps drawn from 2.2 m cover about 0.1 %)
+    # each layer, hidden, takes its pixels out of the browser's own render. On a loaded CI
+    # machine two renders of the same scene have differed by up to 6 % of their pixels; those
+    # pixels count for no layer, and each layer must change at least 20 of the others (the
+    # grasps drawn from 2.2 m cover about 0.1 %)
     camera = (np.array(client.camera.wxyz), np.array(client.camera.position), client.camera.fov)
-    full = _render(view, camera)
-    noise = int(np.count_nonzero(np.any(np.abs(full - _render(view, camera)) > 30, axis=2)))
+    full = [_render(view, camera) for _ in range(2)]
+    unstable = _differ(full[0], full[1])
+    assert unstable.mean() < 0.25, f"two renders of one scene differ in {unstable.mean():.0%}"
     for layer in ("cloud", "robot", "grasps"):
         view.set_visible(layer, False)
         assert view.acknowledged(timeout=60.0) == 1
         without = _render(view, camera)
         view.set_visible(layer, True)
-        changed = int(np.count_nonzero(np.any(np.abs(full - without) > 30, axis=2)))
-        assert changed >= max(20, 3 * noise), f"hiding {layer} changed {changed} pixels ({noise})"
+        changed = _differ(full[0], without) & _differ(full[1], without) & ~unstable
+        n = int(changed.sum())
+        assert n >= 20, f"hiding {layer} changed {n} pixels ({int(unstable.sum())} unstable)"
+
+
+def _differ(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels of two renders more than 30 apart in a channel."""
+    return np.any(np.abs(a - b) > 30, axis=2)  # type: ignore[no-any-return]

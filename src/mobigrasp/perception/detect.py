@@ -13,6 +13,7 @@ from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception.cloud import CloudFilterConfig, object_cloud
 from mobigrasp.perception.frame import RGBDFrame
 from mobigrasp.perception.identify import Identification, IdentifyConfig, identify
+from mobigrasp.perception.merge import merge_pieces
 from mobigrasp.perception.pose import PoseConfig, PoseEstimate
 from mobigrasp.perception.segmentation import Segment, Segmenter, TabletopSegmenter
 
@@ -52,17 +53,19 @@ def detect_objects(
 ) -> list[Detection]:
     """Segment ``frame``, clean each segment's cloud, identify it among ``models`` and pose it.
 
-    Returns one detection per segment (largest first); an empty list when nothing stands on
-    the support plane. Raises PerceptionError for a frame without depth or without a plane.
+    Returns one detection per segment (largest first; the pieces of one object joined, see
+    :mod:`mobigrasp.perception.merge`); an empty list when nothing stands on the support
+    plane. Raises PerceptionError for a frame without depth or without a plane.
     """
     segs = (segmenter or TabletopSegmenter()).segment(frame)
-    out: list[Detection] = []
+    clouds: list[NDArray[np.float64]] = []
+    idents: list[Identification] = []
     for seg in segs:
         try:
             pts = object_cloud(frame, seg.mask, cloud_config)
         except PerceptionError as e:
-            ident = Identification("unknown", 0.0, None, {}, {"*": str(e)})
-            out.append(Detection(seg.with_label("unknown", 0.0), np.zeros((0, 3)), ident))
+            clouds.append(np.zeros((0, 3)))
+            idents.append(Identification("unknown", 0.0, None, {}, {"*": str(e)}))
             continue
         if models:
             ident = identify(
@@ -75,5 +78,19 @@ def detect_objects(
             )
         else:
             ident = Identification("unknown", 0.0, None, {}, {"*": "the object library is empty"})
-        out.append(Detection(seg.with_label(ident.label, ident.score), pts, ident))
-    return out
+        clouds.append(pts)
+        idents.append(ident)
+    segs, clouds, idents = merge_pieces(
+        frame,
+        segs,
+        clouds,
+        idents,
+        models,
+        cloud_config=cloud_config,
+        pose_config=pose_config,
+        identify_config=identify_config,
+    )
+    return [
+        Detection(seg.with_label(ident.label, ident.score), pts, ident)
+        for seg, pts, ident in zip(segs, clouds, idents, strict=True)
+    ]

@@ -89,7 +89,11 @@ class IdentifyConfig:
     pose the estimate must be to be tried levelled into it as well (0: never),
     ``hidden_weight`` the weight of the share of hidden pixels, ``hidden_margin`` [m] how much
     farther than the model (plus 3 sigma of stereo noise) the camera must see for a pixel to
-    count as hidden."""
+    count as hidden.
+
+    ``merge_pieces``: join touching segments that one model explains together
+    (:mod:`mobigrasp.perception.merge`): masks within ``merge_gap_px`` [px] and clouds within
+    ``merge_gap`` [m] of each other."""
 
     size_tolerance: float = field(default=0.2, metadata=bounds(0.01, 5.0))
     min_size_score: float = field(default=0.05, metadata=bounds(0.0, 1.0))
@@ -102,6 +106,9 @@ class IdentifyConfig:
     level_within: float = field(default=10.0, metadata=bounds(0.0, 90.0))
     hidden_weight: float = field(default=1.0, metadata=bounds(0.0, 100.0))
     hidden_margin: float = field(default=0.005, metadata=bounds(0.0, 0.1))
+    merge_pieces: bool = True
+    merge_gap_px: int = field(default=3, metadata=bounds(0, 100))
+    merge_gap: float = field(default=0.01, metadata=bounds(0.0, 0.2))
 
 
 @dataclass(frozen=True)

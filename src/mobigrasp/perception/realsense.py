@@ -121,8 +121,12 @@ class _RealSensePipeline(FrameSourceBase):
             depth.astype(np.float32) * np.float32(self._scale),
             self._intrinsics,  # type: ignore[arg-type]
             self.frame,
-            float(fs.get_timestamp()) * 1e-3,
+            self._stamp(float(fs.get_timestamp()) * 1e-3),
         )
+
+    def _stamp(self, t: float) -> float:
+        """The frame's timestamp [s] from the device's (a loop's pass shifts it)."""
+        return t
 
     def _take_motion(self, frames: Any) -> None:
         rs = self._rs
@@ -149,8 +153,8 @@ class _RealSensePipeline(FrameSourceBase):
         if getattr(self, "_started", False):
             self._started = False
             self._before_stop()
-            # the align block keeps its last frames; freed after the pipeline stops, they go back
-            # to a stopped sensor's pool (a known librealsense crash), so it goes first
+            # the align block keeps its last frames: freed before the pipeline stops, not after
+            # it (into a stopped sensor's pool)
             self._align = None
             self._pipe.stop()
 
@@ -213,7 +217,8 @@ class RealSenseBagSource(_RealSensePipeline):
 
     Args:
         path: the recording.
-        loop: play it again from the start at its end (else EndOfStreamError).
+        loop: play it again from the start at its end (else EndOfStreamError), the timestamps
+            still increasing.
         realtime: pace playback by the recorded timestamps (frames may be skipped when reading
             is slow); by default every frame is played, as fast as it is read.
         frame: name of the camera frame of the frames.
@@ -237,9 +242,18 @@ class RealSenseBagSource(_RealSensePipeline):
             )
         if not self.path.is_file():
             raise PerceptionError(f"RealSense recording {self.path} does not exist")
+        self._loop, self._realtime = bool(loop), bool(realtime)
+        self._offset, self._last_t, self._dt = 0.0, -np.inf, 1.0 / 30.0
+        self._rebase = False
+        self._open(frame, timeout_s)
+
+    def _open(self, frame: str, timeout_s: float) -> None:
+        # played once, always: librealsense's own repeat restarts the playback from a callback
+        # that the pipeline leaves on the device, and a test worker crashed when the two were
+        # freed; a loop here opens the recording again at its end
         rs = _rs()
         cfg = rs.config()
-        cfg.enable_device_from_file(str(self.path), repeat_playback=loop)
+        cfg.enable_device_from_file(str(self.path), repeat_playback=False)
         try:
             device = self._start(rs, cfg, frame, timeout_s)
         except RuntimeError as e:
@@ -247,15 +261,35 @@ class RealSenseBagSource(_RealSensePipeline):
                 f"librealsense cannot play {self.path} (it needs a colour and a depth stream): {e}"
             ) from e
         self._playback = device.as_playback()
-        self._playback.set_real_time(bool(realtime))
+        self._playback.set_real_time(self._realtime)
+
+    def _read(self) -> RGBDFrame:
+        try:
+            return super()._read()
+        except EndOfStreamError:
+            if not self._loop:
+                raise
+        self._close()
+        self._open(self.frame, self._timeout_s)
+        self._rebase = True
+        return super()._read()  # a recording that plays nothing ends the loop
+
+    def _stamp(self, t: float) -> float:
+        if self._rebase:  # the next pass goes on one frame interval after the last frame
+            self._offset = self._last_t + self._dt - t
+            self._rebase = False
+        t += self._offset
+        if np.isfinite(self._last_t) and t > self._last_t:
+            self._dt = t - self._last_t
+        self._last_t = t
+        return t
 
     def _ended(self) -> bool:
         return bool(self._playback.current_status() == self._rs.playback_status.stopped)
 
     def _before_stop(self) -> None:
-        # librealsense's playback thread may still be delivering (always, on a loop) while the
-        # pipeline stops and resets its callbacks: a race that can crash the process; paused,
-        # it delivers nothing
+        # the playback thread may still be delivering while the pipeline stops: paused, it
+        # delivers nothing
         if self._playback.current_status() == self._rs.playback_status.playing:
             self._playback.pause()
 
