@@ -222,3 +222,34 @@ def test_the_simulated_robot_behind_the_guard_refuses_and_does_not_move() -> Non
         np.testing.assert_allclose(robot.state().q, st.q)
         with pytest.raises(SafetyError, match="force"):
             guard.set_gripper(0.05, 500.0)
+
+
+def _hand_at(lowest: float, q_seed: np.ndarray, width: float = 0.06) -> np.ndarray:
+    """Joints that hold the hand straight down over the table, its lowest point ``lowest`` [m]
+    above the table top."""
+    from mobigrasp.grasping.hand_boxes import hand_lowest
+
+    G = np.eye(4)
+    G[:3, :3] = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]  # approach straight down
+    G[:3, 3] = [0.95, 0.0, 1.0]
+    G[2, 3] += 0.74 + lowest - hand_lowest(MODEL.gripper, G[None], np.array([width]))[0]
+    q = MODEL.kin.ik_closest(MODEL.flange_targets(G[None], np.array([width]))[0], q_seed)
+    assert np.allclose(MODEL.grasp_frames(q[None], np.array([width]))[0], G, atol=1e-6)
+    return q
+
+
+def test_a_lift_out_of_the_tables_clearance_band_passes_and_nothing_deeper() -> None:
+    """A hand that closed 1 mm over the table (inside the 2 mm band: an arm pressed down by
+    the fingers) may be lifted out of it; a move that starts there and goes lower, or one that
+    enters the band from clear of it, is refused."""
+    env = _envelope()
+    q_low = _hand_at(0.001, Q0)
+    q_up = _hand_at(0.05, q_low)
+    q_lower = _hand_at(0.0005, q_low)
+    width = 0.06
+    t, q = _smooth(q_low, q_up, 2.0)
+    env.check_trajectory(t, q, _state(q_low, width=width))  # out of the band: passes
+    with pytest.raises(SafetyError, match="below the table top"):
+        env.check_trajectory(*_smooth(q_up, q_low, 2.0), _state(q_up, width=width))
+    with pytest.raises(SafetyError, match="below the table top"):
+        env.check_trajectory(*_smooth(q_low, q_lower, 2.0), _state(q_low, width=width))

@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from mobigrasp.config import bounds
 from mobigrasp.errors import SafetyError
 from mobigrasp.geometry import RigidTransform
+from mobigrasp.grasping.hand_boxes import hand_lowest
 from mobigrasp.planning.collision import (
     Box,
     CollisionConfig,
@@ -157,13 +158,38 @@ class SafetyEnvelope:
             ok, reasons = check_configurations(
                 self.model, dense[near], width, scene, self._collision
             )
-            if not ok.all():
+            if not ok.all() and not self._leaves_band(dense, near, ok, reasons, width):
                 k = int(near[np.argmin(ok)])
                 raise SafetyError(
                     f"trajectory refused: {reasons[int(np.argmin(ok))]} "
                     f"({100 * k / max(1, len(dense) - 1):.0f} % along the path); nothing was "
                     "sent to the robot"
                 )
+
+    def _leaves_band(
+        self,
+        dense: FloatArray,
+        near: NDArray[np.int64],
+        ok: NDArray[np.bool_],
+        reasons: list[str],
+        width: float,
+    ) -> bool:
+        """Whether the refused configurations of the path ``dense`` (T, 6) (``near[~ok]``) are
+        only the hand leaving the table's clearance band: the path starts in it (where the
+        robot already is: a hand that closed on a low object, an arm pressed down by the
+        fingers), only the band's rule refuses it (never a hit), its first configurations
+        are the refused ones, and along them the hand's lowest point never goes lower. A lift
+        out of the band moves nothing nearer the table; refusing it would leave the hand there."""
+        bad = near[~ok]
+        if len(bad) >= len(dense) or not np.array_equal(bad, np.arange(len(bad))):
+            return False  # not a prefix from the start, or it never leaves the band
+        band = "the hand would go below the table top"
+        if not all(r.startswith(band) for r, good in zip(reasons, ok, strict=True) if not good):
+            return False
+        w = np.full(len(bad) + 1, width)
+        q = dense[: len(bad) + 1]  # and the first clear configuration after them
+        low = hand_lowest(self.model.gripper, self.model.grasp_frames(q, w), w)
+        return bool(np.all(np.diff(low) >= -1e-6))
 
     def _surely_clear(self, q: FloatArray, width: float, boxes: list[Box]) -> NDArray[np.bool_]:
         """(N,) True where configuration ``q`` (N, 6) is clear of ``boxes`` (base frame), the
