@@ -1,7 +1,9 @@
 """``mobigrasp demo``: ``mobigrasp run`` on the simulated cell (``cells/sim.toml``) with the
 thesis' objects set up on the table: the simulated DORA sees the table, localises itself,
 perceives, chooses, moves (the base only if needed), grasps one of the objects and reports
-every stage.
+every stage. ``--object unknown``: the scene also holds a procedural shape the library does
+not have (a can, :data:`DEMO_UNKNOWN`), and the largest object identification does not know is
+grasped from its partial cloud.
 
 Writes to ``--out``: ``camera.png`` (the ZED2 view), ``overlay.png`` (masks, identities, posed
 model points and the chosen grasp), ``approach.png`` (the hand at the grasp, open),
@@ -22,6 +24,8 @@ from mobigrasp.cli.args import seed
 __all__ = ["register"]
 
 DEMO_OBJECTS = ("bottle", "box", "carton", "medicine_box")
+#: (shape family, seed) of the object not in the library that ``--object unknown`` grasps
+DEMO_UNKNOWN = ("can", 3)
 
 
 def register(subparsers: Any) -> None:
@@ -32,7 +36,11 @@ def register(subparsers: Any) -> None:
         help="the simulated DORA grasps an object, end to end",
         description=" ".join(__doc__.split("\n\n")[0].split()),
     )
-    p.add_argument("--object", default="bottle", help="object to grasp (default: bottle)")
+    p.add_argument(
+        "--object",
+        default="bottle",
+        help="object to grasp (default: bottle); unknown: a shape the library does not hold",
+    )
     p.add_argument("--seed", type=seed, default=0, help="scene seed: object placement, noise")
     p.add_argument(
         "--cell",
@@ -71,10 +79,17 @@ def demo_setup(
         )
     lib = ObjectLibrary(library)
     scene_objects = list(DEMO_OBJECTS)
-    if target not in scene_objects:
+    if target not in scene_objects and target != "unknown":
         scene_objects.append(target)
     ensure_objects(lib, scene_objects, progress=progress)
     models, grasps = load_objects(lib)
+    scene_models = [models[n] for n in scene_objects]
+    if target == "unknown":  # in the scene, not among the candidates identification knows
+        from mobigrasp.objects.shapes import shape_object
+
+        shape = shape_object(*DEMO_UNKNOWN)
+        scene_objects.append(shape.name)
+        scene_models.append(shape)
 
     def open_cell(seed: int) -> Any:
         scene = SceneConfig(
@@ -83,7 +98,7 @@ def demo_setup(
             resting="upright",
             camera=CameraConfig(mode=mode),
         )
-        return open_cell_config(config, scene=scene, models=[models[n] for n in scene_objects])
+        return open_cell_config(config, scene=scene, models=scene_models)
 
     return config, open_cell, models, grasps
 
@@ -98,6 +113,8 @@ def run(args: argparse.Namespace) -> int:
         args.cell, args.library, args.object, args.mode, lambda m: say(args, m)
     )
     objects = list(DEMO_OBJECTS) + ([args.object] if args.object not in DEMO_OBJECTS else [])
+    if args.object == "unknown":
+        objects[-1] = "a {} (seed {}) not in the library".format(*DEMO_UNKNOWN)
     say(
         args,
         f"scene: seed {args.seed}, objects {', '.join(objects)} on the table; camera {args.mode}",

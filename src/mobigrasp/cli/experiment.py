@@ -103,6 +103,12 @@ def register(subparsers: Any) -> None:
     from mobigrasp.cli import experiment_objects
 
     experiment_objects.add_parser(sub)
+    from mobigrasp.cli import experiment_unknown
+
+    experiment_unknown.add_parser(sub)
+    from mobigrasp.cli import experiment_fetch
+
+    experiment_fetch.add_parser(sub)
     q = sub.add_parser(
         "sensitivity",
         help="success of ours and the thesis' recipe as the depth noise, the camera's "

@@ -4,7 +4,9 @@ The frame comes from a folder (``--frame``: color.png, depth.png, camera.json), 
 (``--bag``, topics configurable) or the simulation (``--sim SEED``). Candidates are the objects
 of the library (``--library``); in simulation, the scene's objects when the library is empty.
 Writes an overlay PNG (masks, posed models, best grasps) and the target's grasps in the camera
-frame (the thesis' 14-column rows) under ``--out``.
+frame (the thesis' 14-column rows) under ``--out``. A detection identified as ``unknown`` gets
+grasps from its partial cloud (:func:`mobigrasp.grasping.search_partial`), written as
+``grasps_unknown_<index>_camera.txt``.
 """
 
 from __future__ import annotations
@@ -159,9 +161,19 @@ def _run(args: argparse.Namespace) -> int:
         posed.append(est.T_camera_object.transform_points(np.asarray(model.points)[::4]))
     draw_T: list[Any] = []
     widths: list[float] = []
+    unknown = _unknown_grasps(dets, args.out)
     if target is not None:
         t = dets[target]
-        if t.estimate is None:
+        if target in unknown:
+            u = unknown[target]
+            grasp_note = (
+                f"{u['grasps']} grasps from the partial cloud written to {u['file']}"
+                if u.get("file")
+                else f"no grasps from the partial cloud: {u['reason']}"
+            )
+            draw_T = list(u.get("_poses", [])[: args.grasps])
+            widths = list(u.get("_widths", [])[: args.grasps])
+        elif t.estimate is None:
             grasp_note = f"target {target} ({t.label}) has no accepted pose"
         elif lib is None or t.label not in lib:
             grasp_note = f"no stored grasps for {t.label} (not in the library)"
@@ -196,6 +208,15 @@ def _run(args: argparse.Namespace) -> int:
                 "reason": d.estimate.reason
                 if d.estimate is not None
                 else "; ".join(f"{k}: {v}" for k, v in d.identification.reasons.items()),
+                **(
+                    {}
+                    if i not in unknown
+                    else {
+                        "unknown_grasps": {
+                            k: v for k, v in unknown[i].items() if not k.startswith("_")
+                        }
+                    }
+                ),
             }
             for i, d in enumerate(dets)
         ],
@@ -222,6 +243,12 @@ def _run(args: argparse.Namespace) -> int:
             f"  [{det['index']}] {det['label']} (score {det['score']:.2f}){t_txt}: "
             f"{det['reason']}{mark}"
         )
+        u = det.get("unknown_grasps")
+        if u is not None:
+            print(
+                f"      {u['grasps']} grasps from the partial cloud"
+                + (f" ({u['seconds']:.2f} s): {u['file']}" if u.get("file") else f": {u['reason']}")
+            )
     if robot is None:
         print(f"robot: not localised ({robot_why})")
     else:
@@ -232,3 +259,36 @@ def _run(args: argparse.Namespace) -> int:
     print(f"grasps: {grasp_note}")
     print(f"overlay: {overlay}")
     return 0
+
+
+def _unknown_grasps(dets: list[Any], out: Path) -> dict[int, dict[str, Any]]:
+    """Grasps from the partial cloud of every detection identified as ``unknown``, written as
+    ``grasps_unknown_<index>_camera.txt``: per index ``grasps`` (count) and ``file`` and
+    ``seconds``, or ``reason``; ``_poses`` and ``_widths`` for the overlay."""
+    from mobigrasp.grasping import search_partial
+    from mobigrasp.io import write_table
+    from mobigrasp.perception import grasp_matrix
+
+    found: dict[int, dict[str, Any]] = {}
+    for i, d in enumerate(dets):
+        if d.label != "unknown":
+            continue
+        plane = d.segment.plane
+        if plane is None or len(d.points) == 0:
+            found[i] = {"grasps": 0, "reason": "no cloud or no support plane"}
+            continue
+        try:
+            res = search_partial(d.points, (plane.n, plane.offset), frame="camera")
+        except MobigraspError as e:
+            found[i] = {"grasps": 0, "reason": str(e)}
+            continue
+        path = out / f"grasps_unknown_{i}_camera.txt"
+        write_table(path, grasp_matrix(res.grasps))
+        found[i] = {
+            "grasps": len(res.grasps),
+            "file": str(path),
+            "seconds": res.seconds,
+            "_poses": list(res.grasps.poses),
+            "_widths": list(res.grasps.widths),
+        }
+    return found

@@ -1,4 +1,5 @@
-"""Gripper models, grasp generation on complete object models, and grasp sets.
+"""Gripper models, grasp generation on complete object models and on partial camera clouds,
+and grasp sets.
 
 Grasp frame (one definition, :mod:`mobigrasp.grasping.gripper`): origin at the grasp centre
 between the fingertip pads, x approach, y closing, z = x cross y. See docs/grasping.md.
@@ -27,6 +28,16 @@ from mobigrasp.grasping.gripper import (
 from mobigrasp.grasping.hand_search import HandEvaluation, evaluate_hands
 from mobigrasp.grasping.local_frames import hand_rotations, local_frames, voxel_cloud
 from mobigrasp.grasping.nms import grasp_distances, non_maximum_suppression
+from mobigrasp.grasping.partial import (
+    PartialCloudError,
+    PartialGraspConfig,
+    PartialSearch,
+    TooFewPointsError,
+    estimate_normals,
+    partial_grasps,
+    search_partial,
+    unseen_volume,
+)
 
 __all__ = [
     "GRIPPERS",
@@ -36,6 +47,11 @@ __all__ = [
     "HandEvaluation",
     "HandGeometry",
     "ParallelJawGripper",
+    "PartialCloudError",
+    "PartialGraspConfig",
+    "PartialSearch",
+    "TooFewPointsError",
+    "estimate_normals",
     "evaluate_hands",
     "generate_grasps",
     "generate_grasps_many",
@@ -49,9 +65,12 @@ __all__ = [
     "hand_rotations",
     "local_frames",
     "non_maximum_suppression",
+    "partial_grasps",
     "rg6",
     "rows14_from_grasp_set",
+    "search_partial",
     "to_gpd",
+    "unseen_volume",
     "voxel_cloud",
     "working_cloud",
 ]

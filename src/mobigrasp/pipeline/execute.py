@@ -123,8 +123,10 @@ class Execution:
         table_top: [m] the table's top in ``world``.
         speed_scale: the cell's arm speed scale.
         wrist: the cell's wrist camera, for the wrist step (``config.wrist.enabled``).
-        model: the target's model (the wrist step registers it).
+        model: the target's model (the wrist step registers it); None for an unknown object.
         object_frame: the target's frame in ``frames``.
+        truth_name: the Observer's name of the object (``result.target`` when None; an
+            unknown target's is found from the masks).
     """
 
     def __init__(
@@ -144,6 +146,7 @@ class Execution:
         wrist: WristCamera | None = None,
         model: ObjectModel | None = None,
         object_frame: str = "object",
+        truth_name: str | None = None,
     ) -> None:
         self.wrist = wrist if config.wrist.enabled else None
         if config.wrist.enabled and (wrist is None or model is None):
@@ -153,6 +156,7 @@ class Execution:
                 "cell (with its hand-eye calibration) or set wrist.enabled = false",
             )
         self.model, self.object_frame = model, object_frame
+        self.truth_name = truth_name if truth_name is not None else result.target
         self.table_top = float(table_top)
         self.robot, self.read, self.observer = robot, read, observer
         self.frames, self.config, self.timer, self.result = frames, config, timer, result
@@ -274,8 +278,7 @@ class Execution:
         if self.observer is None or self.model is None:
             return {}
         T_flange_true = (
-            self.observer.T_world_hand().inverse()
-            @ self.observer.T_world_object(self.result.target)
+            self.observer.T_world_hand().inverse() @ self.observer.T_world_object(self.truth_name)
         ).matrix
         c = np.append(self.model.bounds.mean(axis=0), 1.0)
         truth = T_flange_true @ c
@@ -293,7 +296,7 @@ class Execution:
     def _snapshot(self, instant: str) -> None:
         if self.observer is not None:
             self.hand[instant] = self.observer.T_world_hand()
-            self.obj[instant] = self.observer.T_world_object(self.result.target)
+            self.obj[instant] = self.observer.T_world_object(self.truth_name)
 
     def _play(
         self,
@@ -366,7 +369,7 @@ class Execution:
             self.robot.execute_trajectory([0.0, self.config.hold_time], [q, q])
             st = self._state()
             self._snapshot("held")
-            touching = self.observer.gripper_touches(self.result.target) if self.observer else False
+            touching = self.observer.gripper_touches(self.truth_name) if self.observer else False
             d.append(f"width {1000 * st.gripper_width:.1f} mm, grip {st.gripper_contact}")
         return GripReading(st.gripper_width, st.gripper_contact), touching
 

@@ -47,6 +47,14 @@ from mobigrasp.pipeline.stages import (
     planning_model_for,
     select_target,
 )
+from mobigrasp.pipeline.unknown import (
+    UNKNOWN,
+    PartialCloudGrasper,
+    UnknownGrasper,
+    select_unknown,
+    support_plane,
+    truth_name,
+)
 from mobigrasp.planning import MotionPlan, explain_lines, plan_motion
 from mobigrasp.robot import ODOM_FRAME, Robot, planar_pose_matrix
 
@@ -65,8 +73,13 @@ def run_grasp(
     dry_run: bool = False,
     progress: Any = None,
     views: bool = False,
+    unknown: UnknownGrasper | None = None,
 ) -> GraspResult:
     """Grasp object ``target`` with the pipeline ``config`` in ``cell``.
+
+    ``target = "unknown"`` grasps the largest detection identification calls unknown: its
+    grasps come from its cloud (the ``unknown`` part, default :class:`PartialCloudGrasper`),
+    already in the camera frame, with no pose.
 
     Args:
         models: the object library's models by name (identification candidates).
@@ -76,6 +89,7 @@ def run_grasp(
         dry_run: perceive and plan only; the robot is sent nothing.
         progress: optional callable receiving each :class:`StageRecord` as it completes.
         views: render approach and held-object views into ``result.views`` (Observer only).
+        unknown: the part that grasps an unknown detection (target ``unknown`` only).
     """
     result = GraspResult("stopped", "", target, config.name, dry_run=dry_run)
     rec = recorder if recorder is not None else NullRecorder()
@@ -84,6 +98,7 @@ def run_grasp(
         cell.observer.reset()
     try:
         run = _Run(cell, target, models, grasps, config, result, timer, rec, dry_run)
+        run.unknown = unknown if unknown is not None else PartialCloudGrasper()
         run.go(parts or default_parts(cell, config), views)
     except PipelineStop as e:
         result.status, result.reason = "stopped", str(e)
@@ -143,6 +158,8 @@ class _Run:
         self.config, self.result, self.timer, self.recorder = config, result, timer, recorder
         self.dry_run = dry_run
         self.object_frame = "object"  # the target's frame, named by its pose estimate
+        self.unknown: UnknownGrasper = PartialCloudGrasper()
+        self.truth: str | None = None  # the Observer's name of an unknown target
         self.robot = _commanded_robot(cell.robot, recorder, dry_run)
         self.frames = RunFrames(cell.T_world_camera, planning_model_for(config))
         result.frames = self.frames
@@ -159,10 +176,15 @@ class _Run:
             )
         frame = self.read()
         self.result.frame = frame
-        det, est = self.perceive(frame, parts)
-        g_cam = self.grasps_in_camera(est)
+        if self.target == UNKNOWN:
+            det, g_cam, target_cam = self.perceive_unknown(frame, parts)
+        else:
+            det, est = self.perceive(frame, parts)
+            g_cam = self.grasps_in_camera(est)
+            assert est.T_camera_object is not None  # accepted estimates carry a pose
+            target_cam = est.T_camera_object.transform_points(self.models[self.target].points)
         self.localize(frame, parts)
-        obstacles, target_points = self.obstacles(det, est)
+        obstacles, target_points = self.obstacles(det, target_cam)
         plan = self.plan(g_cam, obstacles, target_points)
         while plan.base_path.segments and not self.dry_run:
             self.move_base(plan)
@@ -186,8 +208,9 @@ class _Run:
             speed_scale=self.cell.speed_scale,
             views=views,
             wrist=getattr(self.cell, "wrist", None),
-            model=self.models[self.target],
+            model=self.models.get(self.target),
             object_frame=self.object_frame,
+            truth_name=self.truth,
         ).run(plan, det, frame)
 
     # --- steps --------------------------------------------------------------------------------
@@ -205,6 +228,52 @@ class _Run:
 
     def perceive(self, frame: RGBDFrame, parts: PipelineParts) -> tuple[Detection, PoseEstimate]:
         cfg, r = self.config, self.result
+        cropped = self.detect(frame, parts)
+        with self.timer.stage("target") as d:
+            det = select_target(r.detection_list, self.target, sorted(self.models))
+            d.append(f"{det.label}: {len(det.points)} points")
+        with self.timer.stage("pose") as d:
+            model = self.models[self.target]
+            est = estimate_target_pose(model, det, cropped, cfg.pose, cfg.identification.pose)
+            r.pose = est
+            d.append(f"{est.method}: fitness {est.fitness:.2f}, rmse {1000 * est.rmse:.1f} mm")
+        assert est.T_camera_object is not None  # accepted estimates carry a pose
+        self.frames.set_object(est.T_camera_object)
+        self.object_frame = est.T_camera_object.child
+        return det, est
+
+    def perceive_unknown(
+        self, frame: RGBDFrame, parts: PipelineParts
+    ) -> tuple[Detection, GraspSet, np.ndarray]:
+        """The largest unknown detection, its grasps in the camera frame and its volume."""
+        if self.config.wrist.enabled:
+            raise PipelineStop(
+                "wrist",
+                "the wrist step registers the target's model, and an unknown object has none; "
+                "set wrist.enabled = false to grasp it",
+            )
+        self.detect(frame, parts)
+        with self.timer.stage("target") as d:
+            det = select_unknown(self.result.detection_list)
+            self.truth = truth_name(self.cell.observer, det)
+            d.append(f"unknown: {len(det.points)} points")
+        with self.timer.stage("grasps from the cloud") as d:
+            T_camera_world = self.frames.get(self.frames.camera, "world")
+            plane = support_plane(det, T_camera_world, self.cell.workspace.table)
+            try:
+                found = self.unknown.grasps(
+                    det, self.frames.camera, plane, self.frames.model.gripper
+                )
+            except MobigraspError as e:
+                raise PipelineStop("grasps", f"{e}; the robot does not move") from e
+            d.append(found.detail or f"{len(found.grasps)} grasps")
+        if len(found.grasps) == 0:
+            raise PipelineStop("grasps", "no grasp on the unknown object's cloud")
+        return det, found.grasps, found.points
+
+    def detect(self, frame: RGBDFrame, parts: PipelineParts) -> RGBDFrame:
+        """Crop the frame to the workspace, segment and identify; the cropped frame."""
+        cfg, r = self.config, self.result
         with self.timer.stage("workspace crop"):
             T_camera_world = self.frames.get(self.frames.camera, "world")
             table = self.cell.workspace.table
@@ -221,18 +290,7 @@ class _Run:
             )
             r.detections = [(x.label, x.score) for x in r.detection_list]
             d.append(", ".join(f"{lab} {s:.2f}" for lab, s in r.detections) or "nothing")
-        with self.timer.stage("target") as d:
-            det = select_target(r.detection_list, self.target, sorted(self.models))
-            d.append(f"{det.label}: {len(det.points)} points")
-        with self.timer.stage("pose") as d:
-            model = self.models[self.target]
-            est = estimate_target_pose(model, det, cropped, cfg.pose, cfg.identification.pose)
-            r.pose = est
-            d.append(f"{est.method}: fitness {est.fitness:.2f}, rmse {1000 * est.rmse:.1f} mm")
-        assert est.T_camera_object is not None  # accepted estimates carry a pose
-        self.frames.set_object(est.T_camera_object)
-        self.object_frame = est.T_camera_object.child
-        return det, est
+        return cropped
 
     def grasps_in_camera(self, est: PoseEstimate) -> GraspSet:
         stored = self.grasps.get(self.target)
@@ -261,13 +319,12 @@ class _Run:
             self.frames.set_joints(st.q, st.gripper_width)
             d.append(f"{fix.detail}; base ({x:.3f}, {y:.3f}, {np.degrees(yaw):.1f} deg)")
 
-    def obstacles(self, det: Detection, est: PoseEstimate) -> tuple[np.ndarray, np.ndarray]:
-        """(the other detections' points, the target's model at its estimated pose), both
-        (N, 3) [m] in the camera frame: the arm's transfer must not sweep through either."""
+    def obstacles(self, det: Detection, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the other detections' points, the target's points: its model at its estimated
+        pose, or an unknown object's volume), both (N, 3) [m] in the camera frame: the arm's
+        transfer must not sweep through either."""
         others = [x.points for x in self.result.detection_list if x is not det]
         obstacles = np.concatenate(others) if others else np.zeros((0, 3))
-        assert est.T_camera_object is not None
-        target = est.T_camera_object.transform_points(self.models[self.target].points)
         return obstacles, target
 
     def plan(

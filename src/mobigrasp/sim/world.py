@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time as _time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import mujoco
@@ -47,7 +47,9 @@ class SimWorld:
 
     Attributes:
         model, data: MuJoCo's compiled model and state. robot: the :class:`SimRobot` (None
-        without robot). object_names: the objects, in scene order.
+        without robot). object_names: the objects, in scene order. step_hooks: callables run
+        after every physics step (after the robot's own), e.g. a
+        :class:`~mobigrasp.sim.meter.MotionMeter`.
     """
 
     def __init__(
@@ -73,6 +75,7 @@ class SimWorld:
         self.object_names = tuple(m.name for m in models)
         self.objects = {m.name: m for m in models}
         self.realtime = realtime
+        self.step_hooks: list[Callable[[], None]] = []
         self._wall0: float | None = None
         self._sim0 = 0.0
         self._rng = np.random.default_rng(self.config.seed + 7919)
@@ -172,6 +175,8 @@ class SimWorld:
             mujoco.mj_step(self.model, self.data)
             if self.robot is not None:
                 self.robot._after_step()
+            for hook in self.step_hooks:
+                hook()
         if self.realtime and self._wall0 is not None:
             ahead = (self.time - self._sim0) - (_time.perf_counter() - self._wall0)
             if ahead > 0:
