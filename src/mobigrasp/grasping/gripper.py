@@ -35,6 +35,8 @@ __all__ = [
     "friction_capacity",
     "get_gripper",
     "gpd_hand",
+    "gravity_lever",
+    "grip_force_for",
     "payload_shortfall",
     "rg6",
 ]
@@ -237,13 +239,41 @@ def payload_shortfall(mass: float, mu: float, force: float, force_name: str = "F
     )
 
 
-def grip_force_for(mass: float, mu: float, gripper: ParallelJawGripper, safety: float) -> float:
-    """[N] the grip force that holds ``mass`` [kg] at sliding friction ``mu`` with ``safety``
-    times its weight to spare, ``safety m g / (2 mu)``, within the gripper's force range: a
-    light object is closed on softly (the RG6's 25 N), which turns it less while the fingers
-    close (bench/closing.py)."""
-    needed = float(safety) * GRAVITY * float(mass) / (2.0 * max(float(mu), 1e-6))
+def grip_force_for(
+    mass: float,
+    mu: float,
+    gripper: ParallelJawGripper,
+    safety: float,
+    *,
+    lever: float = 0.0,
+    torsion: float = 0.0,
+) -> float:
+    """[N] the grip force that holds ``mass`` [kg] with ``safety`` times its load to spare,
+    within the gripper's force range: a light object is closed on softly (the RG6's 25 N), which
+    turns it less while the fingers close (bench/closing.py).
+
+    Two loads: the weight, held by sliding friction ``mu`` at the two pads (``m g / (2 mu)``),
+    and, when the closing axis passes ``lever`` [m] beside the centre of mass
+    (:func:`gravity_lever`), the weight's moment about that axis, held by each pad's friction
+    over its contact (a line contact along the pad: a mean lever of ``pad_length / 4``) and its
+    torsional friction ``torsion`` [m] (MuJoCo's coefficient: the moment per newton of normal
+    force). A drill held at its body's end turns out of a grip that holds its weight."""
+    weight = GRAVITY * float(mass)
+    mu = max(float(mu), 1e-6)
+    linear = weight / (2.0 * mu)
+    turning = weight * abs(float(lever)) / (2.0 * (mu * gripper.pad_length / 4.0 + float(torsion)))
+    needed = float(safety) * max(linear, turning)
     return float(np.clip(needed, gripper.min_force, gripper.max_force))
+
+
+def gravity_lever(T_frame_grasp: ArrayLike, center_of_mass: ArrayLike, down: ArrayLike) -> float:
+    """[m] the lever of an object's weight about a grasp's closing axis: ``|((c - o) x d) . y|``
+    for the grasp's centre ``o`` and closing axis ``y`` (its second column), the centre of mass
+    ``c`` (3,) and the unit direction of gravity ``d`` (3,), all in one frame."""
+    T = np.asarray(T_frame_grasp, dtype=float).reshape(4, 4)
+    d = np.asarray(down, dtype=float).reshape(3)
+    r = np.asarray(center_of_mass, dtype=float).reshape(3) - T[:3, 3]
+    return float(abs(np.cross(r, d / np.linalg.norm(d)) @ T[:3, 1]))
 
 
 def check_payload(model: ObjectModel, gripper: ParallelJawGripper) -> None:

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from mobigrasp.errors import PlanningError, SimulationError
 from mobigrasp.geometry import RigidTransform
-from mobigrasp.grasping.gripper import grip_force_for
+from mobigrasp.grasping.gripper import gravity_lever, grip_force_for
 from mobigrasp.objects.model import ObjectModel
 from mobigrasp.perception import Detection, RGBDFrame
 from mobigrasp.pipeline.cell import Observer, WristCamera
@@ -166,14 +166,33 @@ class Execution:
 
     @property
     def grip_force(self) -> float:
-        """[N] the closing force: ``grip_force``, or from the model's weight (the config's
+        """[N] the closing force: ``grip_force``, or from the model's weight and its moment
+        about the chosen grasp's closing axis at the estimated pose (the config's
         ``grip_force_rule``)."""
         if self.config.grip_force_rule == "fixed" or self.model is None:
             return self.config.grip_force
         phys = self.model.physical
         return grip_force_for(
-            phys.mass, phys.friction[0], self.frames.model.gripper, self.config.grip_safety
+            phys.mass,
+            phys.friction[0],
+            self.frames.model.gripper,
+            self.config.grip_safety,
+            lever=self._lever(),
+            torsion=phys.friction[1],
         )
+
+    def _lever(self) -> float:
+        """[m] the weight's lever about the chosen grasp's closing axis (0 without a pose)."""
+        est, T_camera_grasp = self.result.pose, self.result.chosen_grasp
+        if self.model is None or est is None or est.T_camera_object is None:
+            return 0.0
+        if T_camera_grasp is None:
+            return 0.0
+        com = est.T_camera_object.transform_points(
+            np.asarray(self.model.physical.center_of_mass, dtype=float)[None]
+        )[0]
+        down = self.frames.get(self.frames.camera, "world").rotation @ np.array([0.0, 0.0, -1.0])
+        return gravity_lever(T_camera_grasp, com, down)
 
     def run(self, plan: MotionPlan, target: Detection, first_frame: RGBDFrame) -> None:
         """Execute ``plan`` on the object ``target`` seen in ``first_frame``."""
