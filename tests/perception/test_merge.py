@@ -104,3 +104,30 @@ def test_touching_pairs_need_both_the_image_and_the_space_gap() -> None:
     assert touching_pairs([a, b], list(near), 1, 0.01) == []  # farther than 1 px
     assert touching_pairs([a, b], list(far), 3, 0.01) == []  # a step in depth between them
     assert touching_pairs([a, b], [near[0], np.zeros((0, 3))], 3, 0.01) == []  # no cloud
+
+
+@pytest.mark.slow
+def test_a_drill_standing_on_its_battery_is_one_segment() -> None:
+    """Its grip and body float over the battery behind depth steps, their centroid 16 cm from
+    the battery's (over the 15 cm ``attach_distance``): joined through the cells over the plane,
+    they are attached (before: the battery alone, IoU 0.49)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from scipy.spatial.transform import Rotation
+
+    from mobigrasp.sim import SceneConfig, SimWorld
+
+    drill = shape_object("drill", 1)
+    T = np.eye(4)  # a stable resting pose, as experiment objects drew it (seed 89000)
+    R = [[-0.029653, 0.095457, -0.994992], [0.002844, 0.995434, 0.095415], [0.999556, 0, -0.029789]]
+    T[:3, :3] = Rotation.from_matrix(R).as_matrix()
+    T[:3, 3] = [0.131675, -0.382198, 0.848915]
+    scene = SceneConfig(seed=89000, objects=(drill.name,), resting="upright", settle_time=0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with SimWorld(scene, [drill], placements={drill.name: T}) as world:
+            sf = world.render()
+    frame = frame_from_sim(sf.rgb, sf.depth, sf.intrinsics.K, frame="camera")
+    up = sf.T_camera_world.matrix[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    segs = _segmenter(up).segment(frame)
+    assert len(segs) == 1
+    assert best_ious({"drill": sf.masks[drill.name]}, [segs[0].mask])["drill"] >= 0.8

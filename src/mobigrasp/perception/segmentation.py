@@ -485,11 +485,15 @@ def _attach_floating(
     cloud: NDArray[np.float32],
     plane: Plane,
     max_dist: float,
+    joined: NDArray[np.int32] | None = None,
 ) -> NDArray[np.int32]:
     """Merge components that do not touch the plane (a mug's inside, a handle cut off by a depth
     jump) into the grounded component they border on the grid, when their plane-projected
-    centroids are within ``max_dist`` [m]. Nothing floats: what does not stand on the table is
-    held by a neighbour."""
+    centroids are within ``max_dist`` [m], or within twice that when the cells over the plane
+    (``joined``: their connected components, depth steps and one cell's gaps included) join
+    the two: a drill
+    standing on its battery, its grip and body cut off above it by the steps, reaches farther
+    sideways. Nothing floats: what does not stand on the table is held by a neighbour."""
     from scipy import ndimage
 
     n = len(grounded) - 1
@@ -518,7 +522,12 @@ def _attach_floating(
         if len(cand) == 0:
             continue
         target = int(np.bincount(cand).argmax())
-        if np.linalg.norm(cent[lab] - cent[target]) <= max_dist:
+        apart = float(np.linalg.norm(cent[lab] - cent[target]))
+        if apart <= max_dist or (
+            joined is not None
+            and apart <= 2.0 * max_dist
+            and np.intersect1d(joined[sel], joined[labels == target]).any()
+        ):
             out[sel] = target
     return out
 
@@ -910,7 +919,9 @@ class TabletopSegmenter:
         grounded = low >= cfg.min_base_fraction * np.maximum(sizes, 1)
         grounded[0] = False
         grounded &= _over_support(labels, core, h, cloud, plane, cfg, n)
-        labels = _attach_floating(labels, grounded, cloud, plane, cfg.attach_distance)
+        square = np.ones((3, 3), bool)  # a cell's gap (no depth at the step's edge) joins
+        joined = ndimage.label(ndimage.binary_dilation(above, square), structure=square)[0]
+        labels = _attach_floating(labels, grounded, cloud, plane, cfg.attach_distance, joined)
         edge = np.where(above & near & ~far, ndimage.grey_dilation(labels, size=(3, 3)), 0)
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
         sizes += np.bincount(edge.ravel(), minlength=n + 1)
