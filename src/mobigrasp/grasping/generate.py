@@ -324,16 +324,19 @@ def usable_at_rest(
     gripper: ParallelJawGripper,
     T_rest_object: NDArray[np.float64],
     config: GraspConfig,
+    closed_widths: NDArray[np.float64] | None = None,
 ) -> NDArray[np.bool_]:
     """(N, K) whether grasp n (object frame) can be used with the object in resting pose k:
-    the hand open to ``width + clearance``, and closed to ``width`` with the flange where
-    it was, keeps every box ``table_clearance`` above the plane, and its approach is no
-    steeper upwards than ``rest_max_approach_z``."""
+    the hand open to ``width + clearance``, and closed to ``width`` (or ``closed_widths``)
+    with the flange where it was, keeps every box ``table_clearance`` above the plane, and its
+    approach is no steeper upwards than ``rest_max_approach_z``."""
     n, k = len(poses), len(T_rest_object)
     if n == 0 or k == 0:
         return np.zeros((n, k), dtype=bool)
     opening = np.clip(widths + config.clearance, gripper.min_width, gripper.max_width)
-    closed = np.clip(widths, gripper.min_width, gripper.max_width)
+    closed = np.clip(
+        widths if closed_widths is None else closed_widths, gripper.min_width, gripper.max_width
+    )
     G = np.einsum("kij,njl->knil", T_rest_object, poses).reshape(-1, 4, 4)
     # closing, the RG6's fingertips move forward: the flange stays, the centre goes deeper
     G_closed = gripper.closed_frames(G, np.tile(opening, k), np.tile(closed, k))

@@ -24,9 +24,11 @@ straight-down hands of a low object, :mod:`mobigrasp.grasping.generate`) in the 
    grasp, open to ``width + sweep_clearance``), the fingers' sweep while they close (beyond the
    contacts by more than ``contact_tolerance``), and the linkage while it closes
    (:func:`~mobigrasp.grasping.generate.sweep_clear`);
-5. every box of the hand stays above the support plane, open and closed, and the approach is
-   not steeply upwards (:func:`~mobigrasp.grasping.generate.usable_at_rest` with the plane as the
-   one resting pose); NMS keeps the best.
+5. every box of the hand stays above the support plane, open and closed, also to
+   ``width_uncertainty`` under the estimated width (the narrower the RG6 closes, the further
+   its fingertips move forward), and the approach is not steeply upwards
+   (:func:`~mobigrasp.grasping.generate.usable_at_rest` with the plane as the one resting
+   pose); NMS keeps the best.
 
 So, without a completion, a grasp whose second contact the camera did not see is refused:
 its finger would have to sweep through the unseen volume. See docs/grasping.md, "Grasps on
@@ -105,6 +107,9 @@ class PartialGraspConfig:
         unseen_depth: [m] the longest extrusion behind an observed point along its ray (the
             plane ends it first where it is nearer).
         unseen_step: [m] spacing of the unseen samples along each ray, and their voxel.
+        width_uncertainty: [m] how much narrower than its estimated width the object may be
+            (the completion's plane errs deep by up to about 2 cm): the hand closed that much
+            further must keep above the plane too.
         approach_distance: [m] the straight approach's length (the pipeline's pre-grasp
             distance): the open hand's fingers and body sweep it.
         completion: ``mirror`` completes the hidden side by the most consistent vertical
@@ -122,6 +127,7 @@ class PartialGraspConfig:
     unseen_depth: float = field(default=0.30, metadata=bounds(0.0, 2.0))
     unseen_step: float = field(default=0.004, metadata=bounds(5e-4, 0.05))
     approach_distance: float = field(default=0.10, metadata=bounds(0.0, 0.5))
+    width_uncertainty: float = field(default=0.02, metadata=bounds(0.0, 0.2))
     completion: Literal["mirror", "none"] = field(
         default="mirror", metadata=choices("mirror", "none")
     )
@@ -343,7 +349,11 @@ def search_partial(
     poses[:, :3, 3] = ev.centres[ci, di]
     poses[:, 3, 3] = 1.0
     widths, q = ev.widths[ci, di], ev.quality[ci, di]
-    ok = usable_at_rest(poses, widths, g, T_plane[None], s)[:, 0]
+    # an unknown object's width is an estimate (a completed side errs wide): closing, the RG6's
+    # fingertips move forward the further the narrower it is, so the hand must keep above the
+    # table closed to width_uncertainty under the estimate as well
+    shut = widths - cfg.width_uncertainty
+    ok = usable_at_rest(poses, widths, g, T_plane[None], s, closed_widths=shut)[:, 0]
     counts["table"] = int(np.sum(~ok))
     clear = clear_of(unseen, poses[ok], widths[ok], g, s, cfg.approach_distance)
     counts["unseen"] = int(np.sum(~clear))
