@@ -6,7 +6,7 @@ of its stable resting poses (drawn with their probabilities, at a random place a
 ``experiment objects`` does) and asks the pipeline for ``unknown``: the largest detection
 identification does not know is grasped from its partial cloud
 (:class:`~mobigrasp.pipeline.unknown.PartialCloudGrasper`, the completion tested against the
-frame's depth image through a :class:`~mobigrasp.pipeline.unknown.FrameTap`): ``partial``
+frame's depth image): ``partial``
 with the mirror completion, ``partial_none`` without it (``completion = "none"``).
 
 The same trial runs again, in a fresh simulation with the same seed, with grasps searched on the
@@ -104,7 +104,9 @@ class CompleteModelGrasper:
     T_camera_object: NDArray[np.float64]
     seconds: float
 
-    def grasps(self, detection: Any, camera_frame: str, plane: Any, gripper: Any) -> Any:
+    def grasps(
+        self, detection: Any, camera_frame: str, plane: Any, gripper: Any, frame: Any
+    ) -> Any:
         from mobigrasp.geometry import RigidTransform
         from mobigrasp.pipeline.unknown import UnknownTarget
 
@@ -141,7 +143,7 @@ def run_unknown_trial(
     from mobigrasp.grasping import GraspConfig, PartialGraspConfig, generate_grasps, rg6
     from mobigrasp.objects.shapes import shape_object
     from mobigrasp.pipeline import pipeline_preset, run_grasp
-    from mobigrasp.pipeline.unknown import FrameTap, PartialCloudGrasper
+    from mobigrasp.pipeline.unknown import PartialCloudGrasper
     from mobigrasp.sim import SimCell, SimWorld
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -185,10 +187,9 @@ def run_unknown_trial(
             warnings.simplefilter("ignore")
             world = SimWorld(scene, [sim_model], placements={trial.name: T})
             with SimCell(world) as cell:
-                tap = FrameTap()
                 mode: Literal["mirror", "none"] = "none" if variant == "partial_none" else "mirror"
                 part: Any = PartialCloudGrasper(
-                    PartialGraspConfig(completion=mode), seed=trial.seed, frames=tap
+                    PartialGraspConfig(completion=mode), seed=trial.seed
                 )
                 if variant == "complete":
                     assert cell.observer is not None and complete is not None
@@ -198,9 +199,7 @@ def run_unknown_trial(
                     part = CompleteModelGrasper(
                         complete, np.asarray(model.points), T_camera_object, complete_s
                     )
-                result = run_grasp(
-                    cell, "unknown", models, grasps, config, recorder=tap, unknown=part
-                )
+                result = run_grasp(cell, "unknown", models, grasps, config, unknown=part)
         record.update(result.to_dict())
         record["label"] = result.outcome.label if result.outcome is not None else "failure"
         record["label_sensors"] = (

@@ -262,7 +262,7 @@ class _Run:
             plane = support_plane(det, T_camera_world, self.cell.workspace.table)
             try:
                 found = self.unknown.grasps(
-                    det, self.frames.camera, plane, self.frames.model.gripper
+                    det, self.frames.camera, plane, self.frames.model.gripper, frame
                 )
             except MobigraspError as e:
                 raise PipelineStop("grasps", f"{e}; the robot does not move") from e

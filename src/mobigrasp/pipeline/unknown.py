@@ -6,9 +6,8 @@ frame and the target's volume for the arm's transfer. There is no model and no p
 default part, :class:`PartialCloudGrasper`, searches the detection's observed cloud, completed
 by a mirror plane the depth image agrees with, with the space behind it counted as occupied up
 to the completed back (:func:`mobigrasp.grasping.search_partial`). ``run_grasp`` hands the part
-the detection but not the frame: pass a :class:`FrameTap` as both the run's ``recorder`` and
-the part's ``frames`` to test the completion against the measured depth image (without one,
-the depth is rendered from the cloud and the support plane). Planning,
+the detection and the frame it came from, whose measured depth the completion is tested
+against. Planning,
 the safety checks, execution and the outcome's classes are those of a known object.
 
 What only a simulator knows (which of its objects the detection is, to judge the outcome from
@@ -19,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,7 +34,6 @@ from mobigrasp.planning.collision import Box
 
 __all__ = [
     "UNKNOWN",
-    "FrameTap",
     "PartialCloudGrasper",
     "UnknownGrasper",
     "UnknownTarget",
@@ -73,53 +71,28 @@ class UnknownGrasper(Protocol):
         camera_frame: str,
         plane: tuple[NDArray[np.float64], float],
         gripper: ParallelJawGripper,
+        frame: RGBDFrame,
     ) -> UnknownTarget:
         """The grasps (frame ``camera_frame``) of ``detection`` standing on ``plane``
-        ``(normal (3,), offset)`` in the camera frame, for ``gripper``."""
+        ``(normal (3,), offset)`` in the camera frame, for ``gripper``; ``frame``: the camera
+        frame the detection was segmented from."""
         ...
 
 
-class FrameTap:
-    """A run recorder that keeps the latest camera frame and records nothing else: the
-    :class:`PartialCloudGrasper`'s view of the depth image its detection came from."""
-
-    def __init__(self) -> None:
-        self.latest: RGBDFrame | None = None
-
-    def frame(self, frame: RGBDFrame, T_world_camera: RigidTransform) -> None:
-        self.latest = frame
-
-    def stage(self, record: Any) -> None:
-        pass
-
-    def state(self, state: Any) -> None:
-        pass
-
-    def command(self, name: str, args: dict[str, Any]) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def view(self) -> DepthView | None:
-        """The latest frame's depth and pinhole as a :class:`DepthView` (camera frame), or
-        None before any frame."""
-        f = self.latest
-        if f is None:
-            return None
-        k = f.intrinsics
-        return DepthView(np.asarray(f.depth, dtype=float), k.fx, k.fy, k.cx, k.cy)
+def depth_view(frame: RGBDFrame) -> DepthView:
+    """The frame's depth (H, W) [m] and pinhole as a :class:`DepthView` (camera frame)."""
+    k = frame.intrinsics
+    return DepthView(np.asarray(frame.depth, dtype=float), k.fx, k.fy, k.cx, k.cy)
 
 
 @dataclass(frozen=True)
 class PartialCloudGrasper:
     """The default part: the hand search on the detection's partial cloud, the camera at the
-    camera frame's origin (:func:`~mobigrasp.grasping.search_partial`); with ``frames`` (the
-    run's recorder), the completion is tested against the frame's measured depth."""
+    camera frame's origin (:func:`~mobigrasp.grasping.search_partial`), the completion tested
+    against the frame's measured depth."""
 
     config: PartialGraspConfig = field(default_factory=PartialGraspConfig)
     seed: int = 0
-    frames: FrameTap | None = None
 
     def grasps(
         self,
@@ -127,6 +100,7 @@ class PartialCloudGrasper:
         camera_frame: str,
         plane: tuple[NDArray[np.float64], float],
         gripper: ParallelJawGripper,
+        frame: RGBDFrame,
     ) -> UnknownTarget:
         found = search_partial(
             detection.points,
@@ -136,7 +110,7 @@ class PartialCloudGrasper:
             config=self.config,
             seed=self.seed,
             frame=camera_frame,
-            view=None if self.frames is None else self.frames.view(),
+            view=depth_view(frame),
         )
         c = found.completion
         mirrored = np.zeros((0, 3)) if c is None else c.points

@@ -178,6 +178,10 @@ class CollisionConfig:
     samples_per_capsule: int = field(default=8, metadata=bounds(2, 64))
 
 
+#: how a hand refused for the table's clearance band (not for hitting the table) is reported
+BELOW_TABLE_TOP = "the hand would go below the table top"
+
+
 def robot_body_box(model: PlanningModel) -> Box:
     """The mobile base's body in its own frame: the footprint up to the top plate."""
     b = model.base
@@ -309,7 +313,7 @@ def _flag_table(
     _flag(
         reasons,
         low.reshape(n, -1).any(axis=1),
-        f"the hand would go below the table top + {cfg.table_clearance * 1e3:.0f} mm",
+        f"{BELOW_TABLE_TOP} + {cfg.table_clearance * 1e3:.0f} mm",
     )
 
 

@@ -34,6 +34,7 @@ from mobigrasp.errors import SafetyError
 from mobigrasp.geometry import RigidTransform
 from mobigrasp.grasping.hand_boxes import hand_lowest
 from mobigrasp.planning.collision import (
+    BELOW_TABLE_TOP,
     Box,
     CollisionConfig,
     Scene,
@@ -183,8 +184,8 @@ class SafetyEnvelope:
         bad = near[~ok]
         if len(bad) >= len(dense) or not np.array_equal(bad, np.arange(len(bad))):
             return False  # not a prefix from the start, or it never leaves the band
-        band = "the hand would go below the table top"
-        if not all(r.startswith(band) for r, good in zip(reasons, ok, strict=True) if not good):
+        refused = [r for r, good in zip(reasons, ok, strict=True) if not good]
+        if not all(r.startswith(BELOW_TABLE_TOP) for r in refused):
             return False
         w = np.full(len(bad) + 1, width)
         q = dense[: len(bad) + 1]  # and the first clear configuration after them
